@@ -1,0 +1,110 @@
+"""Shared pieces of the CLI: error handling, JSON output, record options."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from quakedrive.errors import EXIT_BAD_INPUT, QuakedriveError
+
+
+def run_main(group: click.Group, argv: list[str] | None = None) -> int:
+    """Run ``group``; a :class:`QuakedriveError` anywhere becomes exit 3 and one stderr line."""
+    try:
+        group.main(args=argv, prog_name="quakedrive", standalone_mode=False)
+    except QuakedriveError as err:
+        click.echo(f"quakedrive: error: {err}", err=True)
+        return EXIT_BAD_INPUT
+    except click.exceptions.Abort:
+        click.echo("quakedrive: aborted", err=True)
+        return 1
+    except click.ClickException as err:  # usage errors: exit 2 with click's message
+        err.show()
+        return err.exit_code
+    except (BrokenPipeError, KeyboardInterrupt):
+        return 1
+    except click.exceptions.Exit as ex:
+        return ex.exit_code
+    return 0
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Convert numpy scalars/arrays, paths and non-finite floats to JSON types (NaN -> null)."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [to_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def emit_json(obj: Any) -> None:
+    """Print one JSON object on stdout (and nothing else)."""
+    sys.stdout.write(json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
+def json_option(f):
+    return click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")(
+        f
+    )
+
+
+def record_options(f):
+    """Options for reading a record: --format, --columns, --units, --dt (quakedrive.io.read)."""
+    f = click.option(
+        "--dt",
+        type=float,
+        default=None,
+        help="Sampling interval [s] for text files without a time column.",
+    )(f)
+    f = click.option(
+        "--units",
+        type=click.Choice(["g", "m/s2", "cm/s2", "gal"]),
+        default=None,
+        help="Units of text files (required for them).",
+    )(f)
+    f = click.option(
+        "--columns",
+        default=None,
+        help="Columns of text files, e.g. time,NS,EW,UD (use '-' to skip a column).",
+    )(f)
+    f = click.option(
+        "--format",
+        "fmt",
+        default=None,
+        help="Force a reader: knet, kiknet, jma-csv, peer-at2, text (default: detect).",
+    )(f)
+    return f
+
+
+def read_record(files, fmt=None, columns=None, units=None, dt=None):
+    """Read ``files`` into one GroundMotion with the CLI's reader options."""
+    from quakedrive.io import read
+
+    opts: dict[str, Any] = {}
+    if fmt:
+        opts["format"] = fmt
+    if columns:
+        opts["columns"] = [c.strip() for c in columns.split(",")]
+    if units:
+        opts["units"] = units
+    if dt is not None:
+        opts["dt"] = dt
+    return read(*files, **opts)
