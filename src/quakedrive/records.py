@@ -175,7 +175,9 @@ class GroundMotion:
         return tuple(n for n in self.components if n != "UD")
 
     # -- building -------------------------------------------------------------------------
-    def with_arrays(self, arrays: Mapping[str, np.ndarray], dt: float | None = None) -> GroundMotion:
+    def with_arrays(
+        self, arrays: Mapping[str, np.ndarray], dt: float | None = None
+    ) -> GroundMotion:
         """A copy with the given components' arrays replaced (and optionally a new ``dt``)."""
         comps = dict(self.components)
         for name, acc in arrays.items():
@@ -186,9 +188,8 @@ class GroundMotion:
                 old.azimuth_deg if old else STANDARD_AZIMUTH.get(name),
                 old.source if old else None,
             )
-        if dt is not None:
-            # arrays not given must also change length when dt changes: caller's duty
-            pass
+        if dt is not None and set(arrays) != set(self.components):
+            raise ValueError("a new dt needs new arrays for every component")
         return replace(self, components=comps, dt=self.dt if dt is None else dt)
 
     def map(self, func) -> GroundMotion:
@@ -285,7 +286,9 @@ def merge(motions: Iterable[GroundMotion]) -> GroundMotion:
             )
         for name, c in gm.components.items():
             if name in comps:
-                raise InputError(src, f"component {name} given twice (also in {comps[name].source})")
+                raise InputError(
+                    src, f"component {name} given twice (also in {comps[name].source})"
+                )
             comps[name] = c
         sources.extend(gm.sources)
         for k, v in gm.metadata.items():

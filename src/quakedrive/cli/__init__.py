@@ -11,6 +11,7 @@ modules are imported lazily so that ``quakedrive --help`` stays fast.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 
 import click
 
@@ -61,6 +62,3 @@ def cli() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: runs the CLI, turning user errors into exit code 3 and one line."""
     return run_main(cli, argv)
-
-
-import importlib.util  # noqa: E402  (used by _available)

@@ -67,7 +67,21 @@ def json_option(f):
 
 
 def record_options(f):
-    """Options for reading a record: --format, --columns, --units, --dt (quakedrive.io.read)."""
+    """Options for reading a record (see :func:`quakedrive.io.read`).
+
+    Adds ``fmt``, ``columns``, ``units``, ``dt``, ``trim``, ``station`` and ``sensor`` keyword
+    arguments to the command; pass them on with :func:`read_record`.
+    """
+    f = click.option(
+        "--sensor",
+        type=click.Choice(["surface", "borehole"]),
+        default=None,
+        help="KiK-net sensor to pick from an NIED bundle [default: surface].",
+    )(f)
+    f = click.option("--station", default=None, help="Station code to pick from an NIED bundle.")(f)
+    f = click.option(
+        "--trim", is_flag=True, help="Cut components of different lengths to the shortest."
+    )(f)
     f = click.option(
         "--dt",
         type=float,
@@ -78,7 +92,7 @@ def record_options(f):
         "--units",
         type=click.Choice(["g", "m/s2", "cm/s2", "gal"]),
         default=None,
-        help="Units of text files (required for them).",
+        help="Units of text (and ObsPy-read) files; required for them.",
     )(f)
     f = click.option(
         "--columns",
@@ -89,16 +103,25 @@ def record_options(f):
         "--format",
         "fmt",
         default=None,
-        help="Force a reader: knet, kiknet, jma-csv, peer-at2, text (default: detect).",
+        help="Force a reader: knet, kiknet, nied-tar, jma-csv, peer-at2, text, obspy "
+        "(default: detect from content).",
     )(f)
     return f
 
 
-def read_record(files, fmt=None, columns=None, units=None, dt=None):
+def read_record(
+    files, fmt=None, columns=None, units=None, dt=None, trim=False, station=None, sensor=None
+):
     """Read ``files`` into one GroundMotion with the CLI's reader options."""
     from quakedrive.io import read
 
     opts: dict[str, Any] = {}
+    if trim:
+        opts["trim"] = True
+    if station:
+        opts["station"] = station
+    if sensor:
+        opts["sensor"] = sensor
     if fmt:
         opts["format"] = fmt
     if columns:

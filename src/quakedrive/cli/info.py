@@ -1,0 +1,127 @@
+"""``quakedrive info``: a record's metadata and intensity measures."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import click
+
+from quakedrive.cli.common import emit_json, json_option, read_record, record_options
+
+
+def info_dict(gm) -> dict:
+    """Metadata (:meth:`GroundMotion.describe`) merged with ``record_measures(gm)``.
+
+    ``components.<name>`` holds the azimuth and source and every per-component measure
+    (``pga_cm_s2``, ``pgv_cm_s``, ...); the record-level measures (``jma``, ``si_cm_s``, ...)
+    sit at the top level; header fields are under ``metadata``.
+    """
+    from quakedrive.intensity import record_measures
+
+    out = gm.describe()
+    measures = record_measures(gm)
+    for name, values in measures.get("components", {}).items():
+        out["components"].setdefault(name, {}).update(values)
+    for key, value in measures.items():
+        if key != "components":
+            out[key] = value
+    out["metadata"] = dict(gm.metadata)
+    return out
+
+
+@click.command("info")
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@record_options
+@json_option
+def info(files, fmt, columns, units, dt, trim, station, sensor, as_json) -> None:
+    """Show a record's metadata and intensity measures (PGA, PGV, PGD, JMA intensity, ...).
+
+    FILES are the files of one station (the three K-NET components, three PEER .AT2 files,
+    one JMA CSV, one NIED .tar.gz, or one text table); the format is detected from content.
+
+    \b
+    Examples:
+      quakedrive info SMN0020010061330.NS SMN0020010061330.EW SMN0020010061330.UD
+      quakedrive info AA06EA01.csv --json
+      quakedrive info sct190985.txt --columns time,NS,EW,UD --units g
+      quakedrive info SCT18509.txt --columns EW --units cm/s2 --dt 0.01
+    """
+    gm = read_record(files, fmt, columns, units, dt, trim=trim, station=station, sensor=sensor)
+    data = info_dict(gm)
+    if as_json:
+        emit_json(data)
+        return
+    _print_tables(data)
+
+
+def _fmt(v: Any, spec: str = ".4g") -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return format(v, spec)
+    return str(v)
+
+
+#: (key, label) of the per-component rows of the measures table.
+MEASURE_ROWS = (
+    ("azimuth_deg", "azimuth [deg]"),
+    ("pga_cm_s2", "PGA [cm/s2]"),
+    ("pgv_cm_s", "PGV [cm/s]"),
+    ("pgd_cm", "PGD [cm]"),
+    ("si_cm_s", "SI [cm/s]"),
+    ("arias_m_s", "Arias [m/s]"),
+    ("cav_cm_s", "CAV [cm/s]"),
+    ("d5_95_s", "D5-95 [s]"),
+)
+
+
+def _print_tables(data: dict) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    console = Console()
+    st = data.get("station") or {}
+    head = Table(title="record", show_header=False)
+    head.add_column("field")
+    head.add_column("value", overflow="fold")
+    rows = [
+        ("station", st.get("code")),
+        ("network", st.get("network")),
+        ("latitude [deg]", st.get("latitude_deg")),
+        ("longitude [deg]", st.get("longitude_deg")),
+        ("height [m]", st.get("height_m")),
+        ("start time", data.get("start_time")),
+        ("dt [s]", data.get("dt_s")),
+        ("npts", data.get("npts")),
+        ("duration [s]", data.get("duration_s")),
+        ("format", data.get("metadata", {}).get("format")),
+    ]
+    for label, value in rows:
+        head.add_row(escape(label), escape(_fmt(value, ".6g")))
+    for src in data.get("sources", []):
+        head.add_row("source", escape(src))
+    console.print(head)
+
+    comps = data.get("components", {})
+    table = Table(title="intensity measures (as recorded)")
+    table.add_column("measure")
+    for name in comps:
+        table.add_column(name, justify="right")
+    for key, label in MEASURE_ROWS:
+        table.add_row(escape(label), *(_fmt(c.get(key)) for c in comps.values()))
+    console.print(table)
+
+    jma = data.get("jma")
+    if jma:
+        console.print(
+            f"JMA instrumental intensity {_fmt(jma.get('intensity'), '.2f')} "
+            f"(reported {_fmt(jma.get('reported'), '.1f')}, class {jma.get('class')}, "
+            f"a0 {_fmt(jma.get('a0_cm_s2'))} cm/s2)"
+        )
+    elif data.get("jma_reason"):
+        console.print(escape(f"JMA intensity: - ({data['jma_reason']})"))
+    if data.get("si_cm_s") is not None:
+        az = data.get("si_azimuth_deg")
+        where = f" at azimuth {_fmt(az, '.0f')} deg" if az is not None else ""
+        console.print(f"SI (largest horizontal) {_fmt(data['si_cm_s'])} cm/s{where}")
