@@ -1,0 +1,204 @@
+"""Benchmark: the compiled batch simulator against the solve_ivp baseline, in one process.
+
+Baseline: :func:`quakedrive.reference.simulate_reference` (scipy ``solve_ivp`` RK45,
+rtol 1e-6, pure-Python right-hand side with the same algebraic loops), one case.
+Contender: :func:`quakedrive.simulate.simulate_batch` with 1, 100 and 1000 cases
+(scale, speed) on the same record, on ONE core (``numba.set_num_threads(1)``), then on all.
+
+Also printed: ns per case-step (one RK4 sub-step = 4 evaluations of the derivatives) against
+an estimate of the machine's limit, and the peak memory of a 10,000-case batch of a 60 s record
+in summary mode (tracemalloc for Python/numpy allocations, ru_maxrss for the process).
+
+Goals: >= 500x per case on one core; < 1 GB for the 10,000-case batch.
+
+Usage::
+
+    python benchmarks/bench_simulate.py            # the real Kobe record if present
+    python benchmarks/bench_simulate.py --quick    # 30 s of it, 10 / 100 cases, 1000-case memory
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import resource
+import time
+import tracemalloc
+from pathlib import Path
+
+import numba
+import numpy as np
+
+import quakedrive as qd
+from quakedrive.simulate import RoadMotion, prepare, simulate_batch
+
+ROOT = Path(__file__).resolve().parents[1]
+RECORDS = Path(os.environ.get("QUAKEDRIVE_RECORDS", ROOT.parent / "shared" / "records"))
+
+
+def load_motion(pga: float = 800.0) -> tuple[RoadMotion, str]:
+    kobe = RECORDS / "01_kobe_1995_JMA_Kobe"
+    if kobe.is_dir():
+        gm = qd.read(*(kobe / f"RSN1106_KOBE_KJM{c}.AT2" for c in ("000", "090", "-UP")))
+        return prepare(gm, pga=pga, transverse="NS"), "JMA Kobe 1995 NS-transverse"
+    # fallback: seeded band-limited noise, 150 s at 0.02 s
+    from scipy.signal import butter, sosfiltfilt
+
+    rng = np.random.default_rng(0)
+    n, dt = 7500, 0.02
+    sos = butter(4, [0.2, 10.0], btype="bandpass", fs=1 / dt, output="sos")
+    t = np.arange(n) * dt
+    env = (t / 8.0) ** 2 * np.exp(2 * (1 - t / 8.0))
+    arr = [sosfiltfilt(sos, rng.standard_normal(n)) * env for _ in range(3)]
+    y = arr[1] * pga / np.max(np.abs(arr[1]))
+    f = pga / np.max(np.abs(arr[1]))
+    return RoadMotion(dt, arr[0] * f, y, arr[2] * f), "synthetic band-limited noise"
+
+
+def truncate(m: RoadMotion, seconds: float) -> RoadMotion:
+    n = min(m.npts, int(round(seconds / m.dt)) + 1)
+    return RoadMotion(m.dt, m.x[:n], m.y[:n], m.z[:n], m.azimuth_deg, m.scale, m.name)
+
+
+def batch_time(m: RoadMotion, ncase: int, repeat: int = 1) -> tuple[float, dict]:
+    scales = np.linspace(0.1, 1.0, ncase)
+    best = math.inf
+    df = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        df = simulate_batch(m, scales=scales, speeds_kmh=[100.0])
+        best = min(best, time.perf_counter() - t0)
+    info = {
+        "steps": int(df.rhs_evaluations.iloc[-1]) / 4.0,
+        "iters": float(df.mean_loop_iterations.mean()),
+    }
+    return best, info
+
+
+@numba.njit(cache=True)
+def _transcendental_probe(n):
+    acc = 0.0
+    x = 0.1
+    for i in range(n):
+        x = 0.1 + 1e-9 * i
+        acc += math.sin(1.3 * math.atan(x)) + math.cos(x)
+    return acc
+
+
+def transcendental_ns() -> float:
+    """Measured cost of one libm transcendental call in a compiled loop [ns]."""
+    _transcendental_probe(10)
+    n = 5_000_000
+    t0 = time.perf_counter()
+    _transcendental_probe(n)
+    return (time.perf_counter() - t0) / (3 * n) * 1e9
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="shorter record, fewer cases")
+    ap.add_argument("--no-baseline", action="store_true", help="skip solve_ivp (slow)")
+    args = ap.parse_args()
+
+    motion, label = load_motion()
+    if args.quick:
+        motion = truncate(motion, 30.0)
+    counts = (1, 10, 100) if args.quick else (1, 100, 1000)
+    mem_cases = 1000 if args.quick else 10_000
+    nthreads = numba.config.NUMBA_NUM_THREADS
+    print(f"record: {label}, {motion.npts} samples at {motion.dt} s ({motion.duration:.1f} s)")
+    print(f"numba threads available: {nthreads}")
+
+    # warm-up (compilation / cache load) outside the timings
+    simulate_batch(truncate(motion, 2.0), scales=[1.0, 0.5])
+
+    base = None
+    if not args.no_baseline:
+        try:
+            from quakedrive.reference import simulate_reference
+        except ImportError:
+            print("baseline quakedrive.reference.simulate_reference: ABSENT")
+        else:
+            t0 = time.perf_counter()
+            _, summ = simulate_reference(motion, speed_kmh=100.0)
+            base = time.perf_counter() - t0
+            print(f"baseline solve_ivp RK45 rtol 1e-6: {base:.2f} s, nfev {summ.get('nfev')}")
+
+    numba.set_num_threads(1)
+    rows = []
+    info = {}
+    for nc in counts:
+        el, info = batch_time(motion, nc, repeat=3 if nc == 1 else 1)
+        rows.append(("1", nc, el, info))
+    if nthreads > 1:
+        numba.set_num_threads(nthreads)
+        el, info2 = batch_time(motion, counts[-1])
+        rows.append((str(nthreads), counts[-1], el, info2))
+        numba.set_num_threads(1)
+
+    steps = info["steps"]
+    iters = info["iters"]
+    # machine limit estimate: transcendental calls per case-step (4 evaluations; per loop
+    # iteration 4 x (atan + sin) + 2 x cos (Newton slope) + cos, sin of delta; per evaluation
+    # outside the loop: cos, sin psi, atan, sqrt) times the measured libm cost, plus the
+    # arithmetic (~60 flops per iteration, ~80 per evaluation) at 2 flops/cycle
+    tns = transcendental_ns()
+    per_eval_trans = iters * (4 * 2 + 2 + 2) + 4
+    per_eval_flops = iters * 60 + 80
+    clock_hz = _clock_hz()
+    limit_ns = 4 * (per_eval_trans * tns + per_eval_flops / (2 * clock_hz) * 1e9)
+
+    print()
+    print(
+        "| threads | cases | time [s] | per case [ms] | speed-up vs solve_ivp per case |"
+        " ns per case-step | estimated limit [ns/step] |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    if base is not None:
+        print(
+            f"| - (baseline) | 1 | {base:.2f} | {base * 1e3:.0f} | 1 | "
+            f"{base / steps * 1e9:.0f} | - |"
+        )
+    for th, nc, el, inf in rows:
+        per = el / nc
+        ratio = f"{base / per:.0f}x" if base is not None else "n/a"
+        print(
+            f"| {th} | {nc} | {el:.3f} | {per * 1e3:.2f} | {ratio} | "
+            f"{per / inf['steps'] * 1e9:.0f} | {limit_ns:.0f} |"
+        )
+    print()
+    print(f"mean loop iterations per evaluation: {iters:.2f}; RK4 sub-steps per case: {steps:.0f}")
+    print(f"libm transcendental: {tns:.1f} ns; clock {clock_hz / 1e9:.2f} GHz")
+
+    # memory of a big summary-mode batch on a 60 s record
+    m60 = truncate(motion, 60.0)
+    numba.set_num_threads(nthreads)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    df = simulate_batch(m60, scales=np.linspace(0.05, 1.0, mem_cases), speeds_kmh=[100.0])
+    el = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB -> MB (Linux)
+    print()
+    print("| summary-mode batch | cases | time [s] | traced peak [MB] | process max RSS [MB] |")
+    print("|---|---|---|---|---|")
+    print(
+        f"| 60 s record, {nthreads} threads | {len(df)} | {el:.1f} | {peak / 2**20:.1f} |"
+        f" {rss:.0f} |"
+    )
+
+
+def _clock_hz() -> float:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("cpu mhz"):
+                return float(line.split(":")[1]) * 1e6
+    except OSError:
+        pass
+    return 2.5e9
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,328 @@
+"""THE compiled integrator: fixed-step RK4 over many cases of one record (internal).
+
+One call integrates every case (a (scale, speed) pair on one record) in a ``prange`` loop.  Each
+sample interval dt of the record is split into ``nsub`` RK4 sub-steps; the ground acceleration
+is interpolated linearly inside the interval.  Nothing is allocated per step: each case owns a
+few length-10 work vectors.
+
+At every record sample the first RK4 stage (the derivative at the current state, so it costs
+nothing) feeds the monitors: running maxima, minimum tyre load, the envelope of |Y| and -- in
+history mode -- one history row; so the summary is exactly the maxima of the history.  Tyre
+events (lift-off, saturation; first time per tyre) and loop failures are checked at every
+evaluation of the derivatives (every RK4 stage), so that no force is ever zeroed unflagged.
+A case stops at a spin-out (status 1) or when a state becomes non-finite (status 2: failed);
+its summary then holds the values up to the last good point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from quakedrive.model import (
+    A_ALT,
+    A_ATR,
+    A_BETA,
+    A_BODY_BETA,
+    A_CONV,
+    A_DELTA,
+    A_DELTA_NEXT,
+    A_DPK,
+    A_FY,
+    A_ITER,
+    A_PHI,
+    A_SAT,
+    A_SPEED,
+    A_THETA,
+    A_W,
+    NAUX,
+    NSTATE,
+    P_MIN_SPEED_FRACTION,
+    P_SPIN_BETA,
+    S_PSI,
+    S_R,
+    S_U,
+    S_V,
+    S_Y,
+    derivatives,
+)
+from quakedrive.tyre import drop_stale_cache
+
+drop_stale_cache(__file__, ("model.py", "tyre.py"))
+
+# -- summary slots ------------------------------------------------------------------------
+(
+    K_MAX_V,
+    K_MAX_R,
+    K_MAX_Y,
+    K_FINAL_PSI,
+    K_MAX_ATR,
+    K_MAX_ALT,
+    K_MIN_W,
+    K_MAX_LTR,
+    K_FU_FRONT,
+    K_FU_REAR,
+    K_MAX_BODY_BETA,
+    K_MAX_PHI,
+    K_MAX_DELTA,
+    K_STATUS,
+    K_T_END,
+    K_N_ROWS,
+    K_N_LOOP_FAIL,
+    K_MAX_ITER,
+    K_N_EVAL,
+    K_SUM_ITER,
+) = range(20)
+NSUM = 20
+
+STATUS_OK, STATUS_SPIN, STATUS_FAILED = 0, 1, 2
+STATUS_NAMES = ("ok", "spin-out", "failed")
+
+# -- event slots (first time [s], -1 if none) --------------------------------------------
+E_LIFT = 0  # 4 tyres
+E_SAT = 4  # 4 tyres
+E_SPIN = 8
+E_LOOP = 9
+NEV = 10
+TYRES = ("11", "12", "21", "22")
+
+# -- history columns: the state, then these aux entries -----------------------------------
+HIST_AUX = np.array(
+    [A_DELTA]
+    + [A_BETA + i for i in range(4)]
+    + [A_W + i for i in range(4)]
+    + [A_FY + i for i in range(4)]
+    + [A_ALT, A_ATR, A_PHI, A_THETA, A_BODY_BETA],
+    dtype=np.int64,
+)
+NHIST = NSTATE + HIST_AUX.size
+
+
+@njit(cache=True)
+def _init_summary(summ, ev, env) -> None:
+    summ[:] = 0.0
+    summ[K_MIN_W] = np.inf
+    ev[:] = -1.0
+    env[:] = 0.0
+
+
+@njit(cache=True)
+def _monitor(t, y, aux, summ, ev) -> None:
+    """Update the running maxima and the first-occurrence events at time t."""
+    summ[K_MAX_V] = max(summ[K_MAX_V], abs(y[S_V]))
+    summ[K_MAX_R] = max(summ[K_MAX_R], abs(y[S_R]))
+    summ[K_MAX_Y] = max(summ[K_MAX_Y], abs(y[S_Y]))
+    summ[K_FINAL_PSI] = y[S_PSI]
+    summ[K_MAX_ATR] = max(summ[K_MAX_ATR], abs(aux[A_ATR]))
+    summ[K_MAX_ALT] = max(summ[K_MAX_ALT], abs(aux[A_ALT]))
+    w11 = aux[A_W]
+    w12 = aux[A_W + 1]
+    w21 = aux[A_W + 2]
+    w22 = aux[A_W + 3]
+    summ[K_MIN_W] = min(summ[K_MIN_W], min(min(w11, w12), min(w21, w22)))
+    left = w11 + w21
+    right = w12 + w22
+    tot = left + right
+    ltr = abs(left - right) / tot if tot > 0.0 else 1.0
+    summ[K_MAX_LTR] = max(summ[K_MAX_LTR], ltr)
+    df = aux[A_DPK] + aux[A_DPK + 1]
+    dr = aux[A_DPK + 2] + aux[A_DPK + 3]
+    fuf = abs(aux[A_FY] + aux[A_FY + 1]) / df if df > 0.0 else 1.0
+    fur = abs(aux[A_FY + 2] + aux[A_FY + 3]) / dr if dr > 0.0 else 1.0
+    summ[K_FU_FRONT] = max(summ[K_FU_FRONT], fuf)
+    summ[K_FU_REAR] = max(summ[K_FU_REAR], fur)
+    summ[K_MAX_BODY_BETA] = max(summ[K_MAX_BODY_BETA], abs(aux[A_BODY_BETA]))
+    summ[K_MAX_PHI] = max(summ[K_MAX_PHI], abs(aux[A_PHI]))
+    summ[K_MAX_DELTA] = max(summ[K_MAX_DELTA], abs(aux[A_DELTA]))
+    summ[K_T_END] = t
+
+
+@njit(cache=True)
+def _finite(y, aux) -> bool:
+    for i in range(NSTATE):
+        if not math.isfinite(y[i]):
+            return False
+    for i in range(NAUX):
+        if not math.isfinite(aux[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _eval(y, gx, gy, gz, p, out, aux, t, summ, ev) -> None:
+    derivatives(y, gx, gy, gz, p, out, aux)
+    if aux[A_CONV] == 0.0:
+        summ[K_N_LOOP_FAIL] += 1.0
+        if ev[E_LOOP] < 0.0:
+            ev[E_LOOP] = t
+    # tyre events are checked at every evaluation: no force is ever zeroed without a flag
+    for i in range(4):
+        if aux[A_W + i] <= 0.0 and ev[E_LIFT + i] < 0.0:
+            ev[E_LIFT + i] = t
+        if aux[A_SAT + i] != 0.0 and ev[E_SAT + i] < 0.0:
+            ev[E_SAT + i] = t
+    summ[K_N_EVAL] += 1.0
+    summ[K_SUM_ITER] += aux[A_ITER]
+    if aux[A_ITER] > summ[K_MAX_ITER]:
+        summ[K_MAX_ITER] = aux[A_ITER]
+
+
+@njit(cache=True)
+def _write_row(hist, row, y, aux) -> None:
+    for i in range(NSTATE):
+        hist[row, i] = y[i]
+    for j in range(HIST_AUX.size):
+        hist[row, NSTATE + j] = aux[HIST_AUX[j]]
+
+
+@njit(cache=True)
+def run_case(gx, gy, gz, dt, nsub, scale, v0, p, env_dt, history, hist, summ, env, ev) -> None:
+    """Integrate one case; results go into ``summ`` (NSUM,), ``env``, ``ev`` (NEV,) and, if
+    ``history``, ``hist`` (n, NHIST).
+
+    Parameters
+    ----------
+    gx, gy, gz : ndarray (n,)
+        Ground acceleration in road axes [m/s2] at the record's samples (unscaled).
+    dt : float
+        Sampling interval [s].
+    nsub : int
+        RK4 sub-steps per sample interval (step dt/nsub).
+    scale : float
+        Factor on the ground acceleration.
+    v0 : float
+        Initial speed [m/s].
+    p : ndarray
+        Packed parameters (:func:`quakedrive.model.pack_parameters`).
+    env_dt : float
+        Interval of the |Y| envelope [s]; ``env`` has one entry per multiple of it.
+    """
+    n = gx.size
+    nenv = env.size
+    _init_summary(summ, ev, env)
+    y = np.zeros(NSTATE)
+    yt = np.zeros(NSTATE)
+    k1 = np.zeros(NSTATE)
+    k2 = np.zeros(NSTATE)
+    k3 = np.zeros(NSTATE)
+    k4 = np.zeros(NSTATE)
+    aux = np.zeros(NAUX)
+    y[S_U] = v0
+    h = dt / nsub
+    spin_beta = p[P_SPIN_BETA]
+    v_min = p[P_MIN_SPEED_FRACTION] * v0
+    status = STATUS_OK
+    ie = 0
+    max_y = 0.0
+    rows = 0
+    eps_t = 1e-9 * dt
+    have_prev = False
+    w0d = w0l = w0t = 0.0
+    w1d = w1l = w1t = 0.0
+    k = 0
+    while k < n:
+        last = k == n - 1
+        ns = 1 if last else nsub
+        gx0 = gx[k] * scale
+        gy0 = gy[k] * scale
+        gz0 = gz[k] * scale
+        if last:
+            dgx = dgy = dgz = 0.0
+        else:
+            dgx = gx[k + 1] * scale - gx0
+            dgy = gy[k + 1] * scale - gy0
+            dgz = gz[k + 1] * scale - gz0
+        for s in range(ns):
+            f0 = s / nsub
+            t = (k + f0) * dt
+            _eval(y, gx0 + dgx * f0, gy0 + dgy * f0, gz0 + dgz * f0, p, k1, aux, t, summ, ev)
+            # loop unknowns at t (for the warm-start predictors of the later stages)
+            w1d, w1l, w1t = aux[A_DELTA_NEXT], aux[A_ALT], aux[A_ATR]
+            if not _finite(y, aux):
+                status = STATUS_FAILED
+                break
+            if s == 0:  # a record sample: monitor, envelope, history row
+                _monitor(t, y, aux, summ, ev)
+                ay = abs(y[S_Y])
+                if ay > max_y:
+                    max_y = ay
+                while ie < nenv and t >= ie * env_dt - eps_t:
+                    env[ie] = max_y
+                    ie += 1
+                if history:
+                    _write_row(hist, k, y, aux)
+                rows = k + 1
+            if abs(aux[A_BODY_BETA]) > spin_beta or aux[A_SPEED] < v_min:
+                status = STATUS_SPIN
+                ev[E_SPIN] = t
+                if s != 0:  # the state at the spin-out enters the maxima, not the history
+                    _monitor(t, y, aux, summ, ev)
+                    max_y = max(max_y, abs(y[S_Y]))
+                break
+            if last:
+                break
+            # RK4 stages
+            fm = (s + 0.5) / nsub
+            f1 = (s + 1.0) / nsub
+            for i in range(NSTATE):
+                yt[i] = y[i] + 0.5 * h * k1[i]
+            tm = t + 0.5 * h
+            if have_prev:  # linear predictor from the previous sub-step (same step h)
+                aux[A_DELTA_NEXT] = w1d + 0.5 * (w1d - w0d)
+                aux[A_ALT] = w1l + 0.5 * (w1l - w0l)
+                aux[A_ATR] = w1t + 0.5 * (w1t - w0t)
+            w0d, w0l, w0t = w1d, w1l, w1t
+            have_prev = True
+            _eval(yt, gx0 + dgx * fm, gy0 + dgy * fm, gz0 + dgz * fm, p, k2, aux, tm, summ, ev)
+            for i in range(NSTATE):
+                yt[i] = y[i] + 0.5 * h * k2[i]
+            _eval(yt, gx0 + dgx * fm, gy0 + dgy * fm, gz0 + dgz * fm, p, k3, aux, tm, summ, ev)
+            for i in range(NSTATE):
+                yt[i] = y[i] + h * k3[i]
+            # predictor for t + h from t and t + h/2
+            aux[A_DELTA_NEXT] = 2.0 * aux[A_DELTA_NEXT] - w1d
+            aux[A_ALT] = 2.0 * aux[A_ALT] - w1l
+            aux[A_ATR] = 2.0 * aux[A_ATR] - w1t
+            _eval(yt, gx0 + dgx * f1, gy0 + dgy * f1, gz0 + dgz * f1, p, k4, aux, t + h, summ, ev)
+            for i in range(NSTATE):
+                y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if status != STATUS_OK:
+            break
+        k += 1
+    while ie < nenv:
+        env[ie] = max_y
+        ie += 1
+    if summ[K_MIN_W] == np.inf:  # failed before the first point (cannot happen with finite input)
+        summ[K_MIN_W] = 0.0
+    summ[K_STATUS] = status
+    summ[K_N_ROWS] = rows
+
+
+@njit(parallel=True, cache=True)
+def run_batch(gx, gy, gz, dt, nsub, scales, speeds, p, env_dt, history, hist, summ, env, ev):
+    """Integrate every case ``c`` (``scales[c]``, ``speeds[c]`` [m/s]) in parallel.
+
+    ``summ`` (ncase, NSUM), ``env`` (ncase, nenv), ``ev`` (ncase, NEV); ``hist`` is
+    (ncase, n, NHIST) in history mode, else a (1, 1, NHIST) dummy.
+    """
+    ncase = scales.size
+    for c in prange(ncase):
+        hc = hist[c] if history else hist[0]
+        run_case(
+            gx,
+            gy,
+            gz,
+            dt,
+            nsub,
+            scales[c],
+            speeds[c],
+            p,
+            env_dt,
+            history,
+            hc,
+            summ[c],
+            env[c],
+            ev[c],
+        )
