@@ -1,0 +1,376 @@
+"""Frequency-domain analyses of the vehicle model: Figs. 4 and 9 of the paper, and their oracles.
+
+- :func:`vertical_transfer`: the closed-form transfer function z_in -> z2 of the quarter car,
+  eq. (7) (Fig. 4), and :func:`peak_frequency`;
+- :func:`axle_cornering_stiffness`, :func:`bicycle_low_frequency_ratio`,
+  :func:`bicycle_frequency_response`: the linear two-axle (bicycle) model with the steering
+  compliance of eq. (17), the small-amplitude limit of eqs. (2), (11b), (18)-(21);
+- :func:`harmonic_response`: the nonlinear model (the compiled simulator) under harmonic
+  transverse ground acceleration, amplitude ratio and phase delay of the absolute transverse
+  acceleration a_TR (eq. 21) against the input (Fig. 9);
+- :func:`fit_harmonic`: least-squares amplitude and phase of a sampled sinusoid.
+
+Parameters come from :func:`quakedrive.reference.reference_parameters` (a preset name, a dict,
+or a :class:`quakedrive.vehicle.Vehicle`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from quakedrive.errors import ParameterError
+from quakedrive.reference import cornering_stiffness, reference_parameters, static_loads
+
+
+def _freqs(freqs_hz, name: str = "freqs_hz") -> np.ndarray:
+    try:
+        f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"expected numbers [Hz], got {freqs_hz!r}") from None
+    if f.size == 0:
+        raise ParameterError(name, "expected at least one frequency")
+    if not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ParameterError(name, "frequencies must be finite and > 0 Hz")
+    return f
+
+
+def _speed(speed_kmh) -> float:
+    try:
+        s = float(speed_kmh)
+    except (TypeError, ValueError):
+        raise ParameterError("speed_kmh", f"expected a number, got {speed_kmh!r}") from None
+    if not (math.isfinite(s) and s > 0):
+        raise ParameterError("speed_kmh", f"must be > 0 km/h, got {speed_kmh}")
+    return s
+
+
+# ------------------------------------------------------------------------------------------
+# Fig. 4: vertical transfer function of eq. (7)
+# ------------------------------------------------------------------------------------------
+def vertical_transfer(vehicle: Any = "compact", freqs_hz=None) -> np.ndarray:
+    """Transfer function z2 / z_in of the quarter car, eq. (7), in closed form.
+
+    With ζ1 = z1 − z_in, ζ2 = z2 − z_in, eqs. (7a), (7b) in absolute displacements at
+    z_in = Z e^{iωt} are the 2×2 complex system::
+
+        [k1 + k2 + iω(c1 + c2) − ω² m1    −(k2 + iω c2)      ] [Z1]   [(k1 + iω c1) Z]
+        [−(k2 + iω c2)                     k2 + iω c2 − ω² m2 ] [Z2] = [0             ]
+
+    solved here by Cramer's rule.
+
+    Parameters
+    ----------
+    vehicle : str, dict or Vehicle
+        Parameters m1, m2 [kg], k1, k2 [N/m], c1, c2 [N s/m] (totals of Table I).
+    freqs_hz : array_like
+        Frequencies [Hz], > 0.
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        Z2 / Z_in [-] (absolute body displacement over ground displacement).
+    """
+    p = reference_parameters(vehicle)
+    f = _freqs(freqs_hz)
+    w = 2.0 * np.pi * f
+    m1, m2, k1, k2, c1, c2 = (p[k] for k in ("m1", "m2", "k1", "k2", "c1", "c2"))
+    a11 = k1 + k2 + 1j * w * (c1 + c2) - w**2 * m1
+    a12 = -(k2 + 1j * w * c2)
+    a22 = k2 + 1j * w * c2 - w**2 * m2
+    rhs1 = k1 + 1j * w * c1
+    det = a11 * a22 - a12 * a12
+    return -a12 * rhs1 / det
+
+
+def peak_frequency(vehicle: Any = "compact", fmin: float = 0.1, fmax: float = 30.0) -> float:
+    """Frequency [Hz] of the maximum of |z2 / z_in| (eq. 7) between ``fmin`` and ``fmax``.
+
+    A log-spaced grid of 2000 points locates the peak, a bounded scalar search refines it to
+    1e-9 Hz.
+    """
+    from scipy.optimize import minimize_scalar
+
+    grid = np.geomspace(fmin, fmax, 2000)
+    mag = np.abs(vertical_transfer(vehicle, grid))
+    k = int(np.argmax(mag))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    res = minimize_scalar(
+        lambda f: -abs(vertical_transfer(vehicle, [f])[0]),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-9},
+    )
+    return float(res.x)
+
+
+# ------------------------------------------------------------------------------------------
+# Fig. 9 oracles: the linear bicycle model
+# ------------------------------------------------------------------------------------------
+def axle_cornering_stiffness(vehicle: Any = "compact") -> tuple[float, float]:
+    """Effective axle cornering stiffnesses (Cf, Cr) [N/rad] at static load.
+
+    Per tyre the small-slip slope of the lateral Magic Formula is Cα = BCD (eq. 9a) at the
+    static load (eq. 12).  At the front, the self-aligning torque SAT = t0 Cα β_t of both
+    tyres turns the wheels by δ = 2 t0 Cα β_t / Kst (eq. 17), so the tyre slip is
+    β_t = β_kin − δ = β_kin / (1 + 2 t0 Cα / Kst) and the front axle force is
+    −2 Cα / (1 + 2 t0 Cα / Kst) · β_kin.
+
+    Returns
+    -------
+    (float, float)
+        Cf = 2 Cα_f / (1 + 2 t0 Cα_f / Kst) and Cr = 2 Cα_r [N/rad].
+    """
+    p = reference_parameters(vehicle)
+    w0f, w0r = static_loads(p)
+    caf = cornering_stiffness(w0f, p)
+    car = cornering_stiffness(w0r, p)
+    cf = 2.0 * caf / (1.0 + 2.0 * p["trail_t0"] * caf / p["k_st"])
+    return cf, 2.0 * car
+
+
+def bicycle_low_frequency_ratio(vehicle: Any = "compact", speed_kmh: float = 100.0) -> float:
+    """Low-frequency limit of a_TR / ÿ under transverse ground acceleration (linear model).
+
+    In a quasi-static state (v̇ = ṙ = 0) the yaw balance (2) gives lf Ff = lr Fr, and the
+    slip angles (20) give r = u (αf − αr)/(lf + lr); with a_TR = u r + ÿ (eq. 11b, 21)::
+
+        a_TR / ÿ = 1 / (1 − m2 u² (Cf lf − Cr lr) / (Cf Cr (lf + lr)²))
+
+    with Cf, Cr from :func:`axle_cornering_stiffness`.
+
+    Parameters
+    ----------
+    vehicle : str, dict or Vehicle
+    speed_kmh : float
+        Running speed u [km/h].
+
+    Returns
+    -------
+    float
+        The ratio [-] (< 1 for an understeering car, Cf lf < Cr lr).
+    """
+    p = reference_parameters(vehicle)
+    u = _speed(speed_kmh) / 3.6
+    cf, cr = axle_cornering_stiffness(p)
+    L = p["lf"] + p["lr"]
+    return 1.0 / (1.0 - p["m2"] * u**2 * (cf * p["lf"] - cr * p["lr"]) / (cf * cr * L**2))
+
+
+def bicycle_state_space(
+    vehicle: Any = "compact", speed_kmh: float = 100.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """State-space (A, B, C, D) of the linear bicycle model, state (v, r), input ÿ, output a_TR.
+
+    From (11b), (2) with Fyf = −Cf (v + lf r)/u, Fyr = −Cr (v − lr r)/u (small-angle eq. 20)::
+
+        m2 (v̇ + u r + ÿ) = Fyf + Fyr,   Iz ṙ = lf Fyf − lr Fyr,   a_TR = (Fyf + Fyr) / m2.
+
+    Units: v [m/s], r [rad/s], ÿ and a_TR [m/s2].
+    """
+    p = reference_parameters(vehicle)
+    u = _speed(speed_kmh) / 3.6
+    cf, cr = axle_cornering_stiffness(p)
+    m, iz, lf, lr = p["m2"], p["iz"], p["lf"], p["lr"]
+    a = np.array(
+        [
+            [-(cf + cr) / (m * u), -(cf * lf - cr * lr) / (m * u) - u],
+            [-(cf * lf - cr * lr) / (iz * u), -(cf * lf**2 + cr * lr**2) / (iz * u)],
+        ]
+    )
+    b = np.array([[-1.0], [0.0]])
+    c = np.array([[-(cf + cr) / (m * u), -(cf * lf - cr * lr) / (m * u)]])
+    d = np.array([[0.0]])
+    return a, b, c, d
+
+
+def bicycle_frequency_response(
+    vehicle: Any = "compact", speed_kmh: float = 100.0, freqs_hz=None
+) -> np.ndarray:
+    """Complex a_TR / ÿ of the linear bicycle model at ``freqs_hz`` [Hz].
+
+    H(iω) = C (iω I − A)⁻¹ B + D with the matrices of :func:`bicycle_state_space`.  The
+    amplitude ratio is |H|, the phase delay −arg H (positive = lag).
+    """
+    f = _freqs(freqs_hz)
+    a, b, c, d = bicycle_state_space(vehicle, speed_kmh)
+    out = np.empty(f.size, dtype=complex)
+    for k, fk in enumerate(f):
+        x = np.linalg.solve(2j * np.pi * fk * np.eye(2) - a, b)
+        out[k] = (c @ x + d)[0, 0]
+    return out
+
+
+def phase_delay_deg(h: np.ndarray) -> np.ndarray:
+    """Phase delay [deg] of complex gains (positive = lag), unwrapped along the array."""
+    return -np.degrees(np.unwrap(np.angle(np.asarray(h))))
+
+
+# ------------------------------------------------------------------------------------------
+# Fig. 9: harmonic response of the nonlinear model
+# ------------------------------------------------------------------------------------------
+def fit_harmonic(t: np.ndarray, x: np.ndarray, freq_hz: float) -> tuple[float, float]:
+    """Least-squares fit x ≈ A sin ωt + B cos ωt + c; returns (amplitude, phase [rad]).
+
+    ``x ≈ R sin(ωt + θ) + c`` with R = √(A² + B²), θ = atan2(B, A).  Exact for a sampled
+    sinusoid plus a constant when the window spans whole cycles.
+    """
+    w = 2.0 * np.pi * freq_hz
+    m = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    (a, b, _), *_ = np.linalg.lstsq(m, x, rcond=None)
+    return float(math.hypot(a, b)), float(math.atan2(b, a))
+
+
+def harmonic_input(
+    freq_hz: float,
+    amplitude_cm_s2: float = 50.0,
+    ramp_cycles: float = 2.0,
+    settle_s: float = 10.0,
+    fit_cycles: int | None = None,
+    samples_per_cycle: int = 100,
+    max_dt: float = 0.01,
+) -> tuple[float, np.ndarray, int]:
+    """A harmonic ground acceleration ÿ = A w(t) sin(2π f t) [cm/s2], ramped in.
+
+    w(t) rises as a half cosine over ``ramp_cycles`` cycles, then stays 1 for ``settle_s`` [s]
+    (rounded up to whole cycles, at least 3 cycles) and ``fit_cycles`` more whole cycles (default:
+    at least 2 cycles and 5 s).
+
+    Returns
+    -------
+    dt : float
+        Sampling interval [s] = min(max_dt, 1 / (f samples_per_cycle)).
+    acc : numpy.ndarray
+        The input [cm/s2].
+    n_fit : int
+        Number of final samples spanning the whole fit cycles (the fit window).
+    """
+    period = 1.0 / freq_hz
+    n_per = int(math.ceil(period / max_dt))
+    n_per = max(n_per, samples_per_cycle)
+    dt = period / n_per  # an integer number of samples per cycle
+    if fit_cycles is None:
+        fit_cycles = max(2, int(math.ceil(5.0 / period)))
+    settle_cycles = max(3, int(math.ceil(settle_s / period)))
+    n_ramp = int(round(ramp_cycles * n_per))
+    n_total = n_ramp + (settle_cycles + fit_cycles) * n_per + 1
+    t = np.arange(n_total) * dt
+    env = np.ones(n_total)
+    if n_ramp > 0:
+        env[:n_ramp] = 0.5 * (1.0 - np.cos(np.pi * np.arange(n_ramp) / n_ramp))
+    acc = amplitude_cm_s2 * env * np.sin(2.0 * np.pi * freq_hz * t)
+    return dt, acc, fit_cycles * n_per + 1
+
+
+def _road_motion(dt: float, y: np.ndarray, name: str):
+    """A RoadMotion with transverse ``y`` [cm/s2] and still x, z (no filtering, no scaling)."""
+    from quakedrive import simulate as sim
+
+    zeros = np.zeros_like(y)
+    try:
+        return sim.RoadMotion(
+            dt=dt,
+            x=zeros,
+            y=y,
+            z=zeros.copy(),
+            azimuth_deg=90.0,
+            scale=1.0,
+            name=name,
+            pga_transverse_cm_s2=float(np.max(np.abs(y))),
+            pgv_transverse_cm_s=float("nan"),
+            jma_intensity=float("nan"),
+        )
+    except TypeError:  # a RoadMotion with other fields: go through prepare without filtering
+        from quakedrive.records import GroundMotion
+
+        gm = GroundMotion.from_arrays(dt, NS=y, EW=zeros, UD=zeros.copy())
+        return sim.prepare(gm, pga=None, transverse="NS", band=None)
+
+
+def harmonic_response(
+    vehicle: Any = "compact",
+    speed_kmh: float = 100.0,
+    freqs_hz: Sequence[float] = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0),
+    amplitude_cm_s2: float = 50.0,
+    progress: Any = None,
+    **sim_options,
+) -> pd.DataFrame:
+    """Amplitude ratio and phase delay of a_TR against harmonic transverse ground acceleration.
+
+    For each frequency the compiled simulator (:func:`quakedrive.simulate.simulate`) is driven by
+    :func:`harmonic_input` (ramped in, several cycles to reach the steady state); input ÿ and
+    response a_TR (eq. 21) are fitted by :func:`fit_harmonic` over the final whole cycles.
+
+    Parameters
+    ----------
+    vehicle : str, dict or Vehicle
+        Passed to the simulator.
+    speed_kmh : float
+        Running speed [km/h].
+    freqs_hz : sequence of float
+        Input frequencies [Hz], > 0.
+    amplitude_cm_s2 : float
+        Input amplitude [cm/s2], > 0 (small amplitude: the paper's linear regime).
+    progress : callable, optional
+        Called with no argument after each frequency (e.g. a progress-bar advance).
+    **sim_options
+        Passed to :func:`quakedrive.simulate.simulate`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``frequency_hz``, ``amplitude_ratio`` [-], ``phase_delay_deg`` [deg] (positive =
+        the response lags the input), ``status``.
+    """
+    from quakedrive.simulate import simulate
+
+    f = _freqs(freqs_hz)
+    speed = _speed(speed_kmh)
+    try:
+        amp = float(amplitude_cm_s2)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            "amplitude_cm_s2", f"expected a number, got {amplitude_cm_s2!r}"
+        ) from None
+    if not (math.isfinite(amp) and amp > 0):
+        raise ParameterError("amplitude_cm_s2", f"must be > 0 cm/s2, got {amplitude_cm_s2}")
+    rows = []
+    for fk in f:
+        dt, acc, n_fit = harmonic_input(float(fk), amp)
+        motion = _road_motion(dt, acc, f"harmonic {fk:g} Hz")
+        res = simulate(motion, vehicle=vehicle, speed_kmh=speed, **sim_options)
+        t = np.asarray(res.t)
+        a_tr = np.asarray(res.a_tr)
+        status = res.summary().get("status", "ok")
+        if t.size < acc.size or not np.all(np.isfinite(a_tr)):
+            raise ParameterError(
+                "amplitude_cm_s2",
+                f"the run at {fk:g} Hz ended early ({status}): amplitude too large",
+            )
+        sl = slice(acc.size - n_fit, acc.size)
+        r_in, th_in = fit_harmonic(t[sl], acc[sl] / 100.0, fk)
+        r_out, th_out = fit_harmonic(t[sl], a_tr[sl], fk)
+        rows.append(
+            {
+                "frequency_hz": float(fk),
+                "amplitude_ratio": r_out / r_in,
+                "phase_delay_deg": math.degrees(th_in - th_out),
+                "status": status,
+            }
+        )
+        if progress is not None:
+            progress()
+    df = pd.DataFrame(rows)
+    # phase delay continuous along increasing frequency, starting in (-180, 180]
+    order = np.argsort(df["frequency_hz"].to_numpy())
+    ph = np.radians(df["phase_delay_deg"].to_numpy()[order])
+    ph = (ph + np.pi) % (2 * np.pi) - np.pi
+    ph = np.unwrap(ph)
+    out = np.empty_like(ph)
+    out[order] = np.degrees(ph)
+    df["phase_delay_deg"] = out
+    return df

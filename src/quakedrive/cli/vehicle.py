@@ -1,0 +1,345 @@
+"""Vehicle commands: ``transfer`` (Fig. 4), ``harmonic`` (Fig. 9) and ``run`` (one run, Fig. 12)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import click
+import numpy as np
+
+from quakedrive.cli.common import emit_json, json_option, read_record, record_options
+from quakedrive.errors import InputError, ParameterError
+
+DEFAULT_FREQS = "0.1,0.2,0.3,0.5,0.7,1,1.5,2,3,5"
+
+
+def _vehicle(spec: str):
+    from quakedrive.vehicle import get_vehicle
+
+    return get_vehicle(spec)
+
+
+def _console():
+    from rich.console import Console
+
+    return Console()
+
+
+def _progress():
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        console=Console(stderr=True),
+        transient=True,
+        disable=not sys.stderr.isatty(),
+    )
+
+
+def _positive(name: str, value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(name, f"must be a finite number > 0, got {value}")
+    return value
+
+
+def _parse_freqs(text: str) -> np.ndarray:
+    items = [s.strip() for s in text.split(",") if s.strip()]
+    if not items:
+        raise ParameterError("--freq", "expected comma-separated frequencies [Hz], e.g. 0.1,0.5,1")
+    out = []
+    for s in items:
+        try:
+            f = float(s)
+        except ValueError:
+            raise ParameterError("--freq", f"{s!r} is not a number [Hz]") from None
+        if not (math.isfinite(f) and f > 0):
+            raise ParameterError("--freq", f"frequencies must be finite and > 0 Hz, got {s}")
+        out.append(f)
+    return np.array(out)
+
+
+def _save(fig, path: Path) -> None:
+    try:
+        fig.savefig(path, dpi=150)
+    except OSError as err:
+        raise InputError(path, f"cannot write the figure: {err.strerror or err}") from None
+
+
+# ------------------------------------------------------------------------------------------
+@click.command()
+@click.option("--vehicle", default="compact", show_default=True, help="Preset name or TOML file.")
+@click.option("--fmin", type=float, default=0.1, show_default=True, help="Lowest frequency [Hz].")
+@click.option("--fmax", type=float, default=20.0, show_default=True, help="Highest frequency [Hz].")
+@click.option(
+    "--n", "n_freq", type=int, default=200, show_default=True, help="Points (log-spaced)."
+)
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), help="Write Fig. 4 (PNG).")
+@json_option
+def transfer(vehicle, fmin, fmax, n_freq, plot, as_json):
+    """Vertical transfer function z2/z_in of the quarter car (Eq. 7, the paper's Fig. 4).
+
+    \b
+    Prints the peak frequency; --json gives frequency_hz, magnitude, phase_deg and
+    peak_frequency_hz.
+
+    \b
+    Example:
+      quakedrive transfer --fmin 0.1 --fmax 20 --plot fig4.png
+      quakedrive transfer --vehicle my_car.toml --json
+    """
+    from quakedrive.analysis import peak_frequency, vertical_transfer
+
+    _positive("--fmin", fmin)
+    _positive("--fmax", fmax)
+    if fmax <= fmin:
+        raise ParameterError("--fmax", f"must be > --fmin ({fmin} Hz), got {fmax}")
+    if n_freq < 2:
+        raise ParameterError("--n", f"need at least 2 points, got {n_freq}")
+    car = _vehicle(vehicle)
+    f = np.geomspace(fmin, fmax, n_freq)
+    h = vertical_transfer(car, f)
+    fpk = peak_frequency(car, fmin=fmin, fmax=fmax)
+    hpk = abs(vertical_transfer(car, [fpk])[0])
+    if plot is not None:
+        from quakedrive.plots.vehicle import fig4_transfer
+
+        _save(fig4_transfer(f, np.abs(h), fpk), plot)
+    if as_json:
+        emit_json(
+            {
+                "vehicle": car.name,
+                "frequency_hz": f,
+                "magnitude": np.abs(h),
+                "phase_deg": np.degrees(np.angle(h)),
+                "peak_frequency_hz": fpk,
+                "peak_magnitude": hpk,
+                "plot": str(plot) if plot else None,
+            }
+        )
+        return
+    con = _console()
+    con.print(f"vehicle {car.name}: peak of |z2/z_in| = {hpk:.3f} at {fpk:.3f} Hz (Eq. 7)")
+    if plot is not None:
+        con.print(f"wrote {plot}")
+
+
+# ------------------------------------------------------------------------------------------
+@click.command()
+@click.option("--freq", "freqs", default=DEFAULT_FREQS, show_default=True, help="Frequencies [Hz].")
+@click.option(
+    "--amplitude", type=float, default=50.0, show_default=True, help="Input amplitude [cm/s2]."
+)
+@click.option("--speed", type=float, default=100.0, show_default=True, help="Speed [km/h].")
+@click.option("--vehicle", default="compact", show_default=True, help="Preset name or TOML file.")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), help="Write Fig. 9 (PNG).")
+@json_option
+def harmonic(freqs, amplitude, speed, vehicle, plot, as_json):
+    """Response to harmonic transverse ground acceleration (the paper's Fig. 9).
+
+    \b
+    For each frequency the simulator runs a ramped-in sine of the given amplitude to its steady
+    state; the amplitude ratio and the phase delay (positive = lag) of the absolute transverse
+    acceleration a_TR (Eq. 21) against the input are fitted over whole cycles.  The linear
+    bicycle model's closed form is printed alongside.
+
+    \b
+    Example:
+      quakedrive harmonic --freq 0.1,0.2,0.5,1,2,5 --amplitude 50 --speed 100
+      quakedrive harmonic --plot fig9.png --json
+    """
+    from quakedrive.analysis import (
+        bicycle_frequency_response,
+        bicycle_low_frequency_ratio,
+        harmonic_response,
+        phase_delay_deg,
+    )
+
+    f = _parse_freqs(freqs)
+    _positive("--amplitude", amplitude)
+    _positive("--speed", speed)
+    car = _vehicle(vehicle)
+    with _progress() as prog:
+        task = prog.add_task("harmonic runs", total=f.size)
+        df = harmonic_response(car, speed, f, amplitude, progress=lambda: prog.advance(task))
+    lin = bicycle_frequency_response(car, speed, f)
+    low = bicycle_low_frequency_ratio(car, speed)
+    if plot is not None:
+        from quakedrive.plots.vehicle import fig9_harmonic
+
+        fl = np.geomspace(min(f.min(), 0.05), max(f.max(), 10.0), 200)
+        hl = bicycle_frequency_response(car, speed, fl)
+        linear = {
+            "frequency_hz": fl,
+            "amplitude_ratio": np.abs(hl),
+            "phase_delay_deg": phase_delay_deg(hl),
+        }
+        fig = fig9_harmonic(
+            df["frequency_hz"],
+            df["amplitude_ratio"],
+            df["phase_delay_deg"],
+            linear=linear,
+            title=f"{car.name}, {speed:g} km/h, {amplitude:g} cm/s2",
+        )
+        _save(fig, plot)
+    if as_json:
+        emit_json(
+            {
+                "vehicle": car.name,
+                "speed_kmh": speed,
+                "amplitude_cm_s2": amplitude,
+                "frequency_hz": df["frequency_hz"].to_numpy(),
+                "amplitude_ratio": df["amplitude_ratio"].to_numpy(),
+                "phase_delay_deg": df["phase_delay_deg"].to_numpy(),
+                "linear_amplitude_ratio": np.abs(lin),
+                "linear_phase_delay_deg": phase_delay_deg(lin),
+                "linear_low_frequency_ratio": low,
+                "plot": str(plot) if plot else None,
+            }
+        )
+        return
+    from rich.table import Table
+
+    table = Table(title=f"{car.name}, {speed:g} km/h, input {amplitude:g} cm/s2")
+    for col in ("f [Hz]", "ratio [-]", "delay [deg]", "linear ratio", "linear delay"):
+        table.add_column(col, justify="right")
+    lin_ph = phase_delay_deg(lin)
+    for k, row in enumerate(df.itertuples()):
+        table.add_row(
+            f"{row.frequency_hz:g}",
+            f"{row.amplitude_ratio:.4f}",
+            f"{row.phase_delay_deg:.2f}",
+            f"{abs(lin[k]):.4f}",
+            f"{lin_ph[k]:.2f}",
+        )
+    con = _console()
+    con.print(table)
+    con.print(f"linear low-frequency limit: {low:.4f}")
+    if plot is not None:
+        con.print(f"wrote {plot}")
+
+
+# ------------------------------------------------------------------------------------------
+def _parse_band(text: str | None):
+    if text is None or text.strip().lower() in ("none", "off", ""):
+        return None
+    parts = [s.strip() for s in text.split(",")]
+    try:
+        lo, hi = (float(s) for s in parts)
+    except ValueError:
+        raise ParameterError("--band", f"expected LOW,HIGH [Hz] or 'none', got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ParameterError("--band", f"expected 0 < LOW < HIGH [Hz], got {text!r}")
+    return (lo, hi)
+
+
+@click.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+@record_options
+@click.option("--pga", type=float, default=None, help="Target transverse PGA [cm/s2].")
+@click.option("--speed", type=float, default=100.0, show_default=True, help="Speed [km/h].")
+@click.option(
+    "--transverse",
+    type=click.Choice(["NS", "EW"]),
+    default=None,
+    help="Horizontal component applied transversely (default NS).",
+)
+@click.option("--azimuth", type=float, default=None, help="Road azimuth [deg from north].")
+@click.option(
+    "--band", default="0.2,10", show_default=True, help="Band-pass LOW,HIGH [Hz] or 'none'."
+)
+@click.option("--vehicle", default="compact", show_default=True, help="Preset name or TOML file.")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write history.csv, history.parquet, summary.json and fig12_response.png here.",
+)
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), help="Write Fig. 12.")
+@json_option
+def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, as_json, **reader):
+    """One run of the vehicle model on a record (the paper's Fig. 12).
+
+    \b
+    The record is band-passed, rotated into road axes (--transverse or --azimuth), scaled so
+    that its transverse PGA is --pga, and applied to the vehicle running at --speed.  Prints
+    the summary (maxima of the relative lateral velocity, yaw rate, lateral displacement...).
+
+    \b
+    Example:
+      quakedrive run RSN1106_KOBE_KJM000.AT2 RSN1106_KOBE_KJM090.AT2 RSN1106_KOBE_KJM-UP.AT2 \\
+          --pga 800 --speed 100 --transverse NS --out kobe-800
+      quakedrive run SMN0020010061330.NS SMN0020010061330.EW SMN0020010061330.UD --json
+    """
+    from quakedrive.simulate import prepare, simulate
+
+    if transverse is not None and azimuth is not None:
+        raise click.UsageError("give --transverse or --azimuth, not both")
+    if azimuth is not None and not math.isfinite(azimuth):
+        raise ParameterError("--azimuth", f"must be finite, got {azimuth}")
+    if pga is not None:
+        _positive("--pga", pga)
+    _positive("--speed", speed)
+    bandpass = _parse_band(band)
+    for path in files:
+        if not path.is_file():
+            raise InputError(path, "file not found")
+    car = _vehicle(vehicle)
+    gm = read_record([str(p) for p in files], **reader)
+    kwargs = {"pga": pga, "band": bandpass}
+    if azimuth is not None:
+        kwargs["azimuth"] = azimuth
+    else:
+        kwargs["transverse"] = transverse or "NS"
+    motion = prepare(gm, **kwargs)
+    res = simulate(motion, vehicle=car, speed_kmh=speed)
+    summary = dict(res.summary())
+    hist = {"t": np.asarray(res.t), "v": res.v, "r": res.r, "Y": res.Y}
+    label = f"{motion.name or files[0].name}: PGA {motion.pga_transverse_cm_s2:.0f} cm/s2"
+    written = []
+    if out is not None:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise InputError(out, f"cannot create the output folder: {err.strerror}") from None
+        frame = res.to_frame()
+        frame.to_csv(out / "history.csv", index=False)
+        frame.to_parquet(out / "history.parquet", index=False)
+        (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        written += [out / "history.csv", out / "history.parquet", out / "summary.json"]
+    figure_paths = ([out / "fig12_response.png"] if out is not None else []) + (
+        [plot] if plot is not None else []
+    )
+    if figure_paths:
+        from quakedrive.plots.vehicle import fig12_response
+
+        fig = fig12_response({label + f", {speed:g} km/h": hist})
+        for path in figure_paths:
+            _save(fig, path)
+            written.append(path)
+    if as_json:
+        emit_json({**summary, "files": [str(p) for p in files], "written": written})
+        return
+    from rich.table import Table
+
+    table = Table(title=label)
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key, val in summary.items():
+        if key == "lateral_displacement_envelope_m":
+            continue
+        table.add_row(key, f"{val:.6g}" if isinstance(val, float) else str(val))
+    con = _console()
+    con.print(table)
+    for path in written:
+        con.print(f"wrote {path}")
+
+
+def _jsonable(obj):
+    from quakedrive.cli.common import to_jsonable
+
+    return to_jsonable(obj)

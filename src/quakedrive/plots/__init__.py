@@ -1,0 +1,1 @@
+"""Matplotlib figures (Agg backend), one function per figure of the paper."""
