@@ -1,0 +1,110 @@
+"""``quakedrive paper``: reproduce Maruyama & Yamazaki (2002), Figs. 4 and 9-17, and its claims."""
+
+from __future__ import annotations
+
+import click
+
+from quakedrive.cli.common import emit_json, json_option
+from quakedrive.errors import ParameterError
+
+
+def _numbers(name: str, text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        return tuple(float(t) for t in text.split(",") if t.strip())
+    except ValueError:
+        raise ParameterError(name, f"expected comma-separated numbers, got {text!r}") from None
+
+
+@click.command("paper")
+@click.option(
+    "--records",
+    "manifest",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Records manifest (TOML). Default: the embedded synthetic suite (labelled synthetic).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    default="paper-out",
+    show_default=True,
+    help="Output folder (figures PNG, data CSV, summary.json, report.html).",
+)
+@click.option(
+    "--pga-levels",
+    default=None,
+    help="Transverse PGA levels [cm/s2], comma-separated (default 100,200,...,1000).",
+)
+@click.option(
+    "--speeds",
+    default="100,120",
+    show_default=True,
+    help="Running speeds [km/h], comma-separated; the first is the reference speed.",
+)
+@click.option("--vehicle", default="compact", show_default=True, help="Vehicle preset or TOML.")
+@click.option("--seed", type=int, default=None, help="Seed of the synthetic suite.")
+@click.option(
+    "--duration-scale",
+    type=float,
+    default=1.0,
+    show_default=True,
+    help="Shorten the synthetic motions by this factor (quick looks; real records unchanged).",
+)
+@click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
+@json_option
+def paper(
+    manifest, out_dir, pga_levels, speeds, vehicle, seed, duration_scale, no_progress, as_json
+):
+    """Reproduce the paper's study: Figs. 4, 9-17, their data and its claims.
+
+    Without --records the five records are seeded synthetic motions in the character of the
+    paper's (Kobe, El Centro, Tottori, SCT Mexico, Chiba); every output then says
+    "synthetic": true.  With --records, a TOML manifest lists real records (see
+    examples/records.toml).  Writes OUT/*.png, OUT/*.csv, OUT/summary.json, OUT/report.html.
+
+    \b
+    Examples:
+      quakedrive paper --out paper-out
+      quakedrive paper --records examples/records.toml --out paper-real --json
+      quakedrive paper --pga-levels 200,600,1000 --speeds 100 --duration-scale 0.3
+    """
+    from quakedrive.studies.paper import DEFAULT_PGA_LEVELS, run_paper
+
+    levels = _numbers("--pga-levels", pga_levels) or DEFAULT_PGA_LEVELS
+    sp = _numbers("--speeds", speeds)
+    summary = run_paper(
+        manifest,
+        out_dir,
+        pga_levels=levels,
+        speeds=sp,
+        progress=not no_progress,
+        vehicle=vehicle,
+        seed=seed,
+        duration_scale=duration_scale,
+    )
+    if as_json:
+        emit_json(summary)
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    tag = " [yellow](synthetic records)[/yellow]" if summary["synthetic"] else ""
+    t = Table(title=f"Claims of Maruyama & Yamazaki (2002){tag}")
+    t.add_column("Fig.")
+    t.add_column("claim")
+    t.add_column("holds")
+    for c in summary["claims"]:
+        word = {True: "[green]yes[/green]", False: "[red]NO[/red]", None: "n/a"}[c["holds"]]
+        t.add_row(str(c["figure"]), c["statement"], word)
+    con.print(t)
+    rk = ", ".join(
+        f"{d['index']} {d['dispersion_ln_combined']:.3f}"
+        for d in summary["im_ranking"]
+        if d["dispersion_ln_combined"] is not None
+    )
+    con.print(f"Index dispersion (ln, smaller is better): {rk}")
+    con.print(f"Wrote {summary['outputs']['out_dir']}/report.html and summary.json")

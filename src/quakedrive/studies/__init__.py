@@ -1,0 +1,1 @@
+"""End-to-end studies built on the library: the paper's (``quakedrive.studies.paper``)."""
