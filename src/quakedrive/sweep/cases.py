@@ -1,0 +1,177 @@
+"""Cases, case ids and tasks of a sweep.
+
+A *case* is one record x vehicle x road azimuth x PGA level x speed.  A *task* is what one Dask
+worker integrates in one call of ``simulate_batch``: one record x vehicle x azimuth with a block
+of its levels x speeds (all of them unless the spec's ``batch_size`` is smaller).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+
+from quakedrive.sweep.spec import RecordSpec, SweepSpec, VehicleSpec
+
+#: Hex digits kept of the SHA-256 case id (80 bits: no collision in any feasible sweep).
+CASE_ID_DIGITS = 20
+TASK_ID_DIGITS = 16
+
+
+def azimuth_key(record: RecordSpec, azimuth_deg: float | None) -> str:
+    """The road-azimuth part of a case id: a number [deg], or the record's transverse choice."""
+    if azimuth_deg is None:
+        azimuth_deg = record.azimuth_deg
+    if azimuth_deg is None:
+        return f"transverse={record.transverse}"
+    return repr(float(azimuth_deg))
+
+
+def case_id(
+    record: RecordSpec,
+    vehicle: VehicleSpec,
+    azimuth_deg: float | None,
+    speed_kmh: float,
+    pga_cm_s2: float | None,
+) -> str:
+    """Stable id of one case: SHA-256 of its record name, files, vehicle, azimuth, speed, PGA.
+
+    The files are taken relative to the spec's folder and numbers by their ``repr`` as floats,
+    so the same spec gives the same ids on any machine and in any working directory.
+    """
+    key = {
+        "record": record.name,
+        "files": list(record.file_keys),
+        "vehicle": vehicle.key,
+        "azimuth": azimuth_key(record, azimuth_deg),
+        "speed_kmh": repr(float(speed_kmh)),
+        "pga_cm_s2": "unscaled" if pga_cm_s2 is None else repr(float(pga_cm_s2)),
+    }
+    blob = json.dumps(key, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:CASE_ID_DIGITS]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of a sweep (see :func:`case_id`)."""
+
+    case_id: str
+    pga_cm_s2: float | None
+    speed_kmh: float
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work: a record x vehicle x azimuth and a block of levels x speeds.
+
+    Attributes
+    ----------
+    task_id : str
+        Hash of the task's case ids (its Parquet part is ``part-<task_id>.parquet``).
+    record : RecordSpec
+        Sent as paths and reader options: the worker reads the files itself.
+    vehicle : VehicleSpec
+    azimuth_deg : float or None
+        Road azimuth [deg]; None = the record's own choice.
+    band_hz : tuple of float
+        Band-pass corners [Hz].
+    levels : tuple
+        Target PGA levels [cm/s2] of this task (``(None,)`` = unscaled).
+    speeds_kmh : tuple of float
+        Speeds [km/h] of this task.
+    cases : tuple of Case
+        ``levels x speeds`` in level-major order.
+    """
+
+    task_id: str
+    record: RecordSpec
+    vehicle: VehicleSpec
+    azimuth_deg: float | None
+    band_hz: tuple[float, float]
+    levels: tuple[float | None, ...]
+    speeds_kmh: tuple[float, ...]
+    cases: tuple[Case, ...]
+
+    @property
+    def n_cases(self) -> int:
+        return len(self.cases)
+
+
+def _blocks(levels: tuple, speeds: tuple, batch_size: int | None):
+    """Split levels x speeds into rectangular blocks of at most ``batch_size`` cases."""
+    if batch_size is None or batch_size >= len(levels) * len(speeds):
+        yield levels, speeds
+        return
+    if batch_size >= len(speeds):
+        per = batch_size // len(speeds)
+        for i in range(0, len(levels), per):
+            yield levels[i : i + per], speeds
+    else:
+        for lev in levels:
+            for j in range(0, len(speeds), batch_size):
+                yield (lev,), speeds[j : j + batch_size]
+
+
+def make_task(
+    record: RecordSpec,
+    vehicle: VehicleSpec,
+    azimuth_deg: float | None,
+    band_hz: tuple[float, float],
+    levels: tuple,
+    speeds: tuple,
+) -> Task:
+    """Build a :class:`Task` (case ids and task id included) for a block of levels x speeds."""
+    cases = tuple(
+        Case(case_id(record, vehicle, azimuth_deg, s, p), p, s) for p in levels for s in speeds
+    )
+    tid = hashlib.sha256(",".join(sorted(c.case_id for c in cases)).encode()).hexdigest()
+    return Task(
+        task_id=tid[:TASK_ID_DIGITS],
+        record=record,
+        vehicle=vehicle,
+        azimuth_deg=azimuth_deg,
+        band_hz=band_hz,
+        levels=tuple(levels),
+        speeds_kmh=tuple(speeds),
+        cases=cases,
+    )
+
+
+def enumerate_tasks(spec: SweepSpec) -> list[Task]:
+    """Every task of a sweep, in record, vehicle, azimuth, level, speed order.
+
+    The tasks' cases are exactly the Cartesian product records x vehicles x azimuths x
+    levels x speeds (:attr:`SweepSpec.n_cases` of them), each once.
+    """
+    levels = (None,) if spec.pga_cm_s2 is None else spec.pga_cm_s2
+    azimuths = (None,) if spec.azimuths_deg is None else spec.azimuths_deg
+    tasks = []
+    for rec in spec.records:
+        for veh in spec.vehicles:
+            for az in azimuths:
+                for lv, sp in _blocks(levels, spec.speed_kmh, spec.batch_size):
+                    tasks.append(make_task(rec, veh, az, spec.band_hz, lv, sp))
+    return tasks
+
+
+def remaining_tasks(tasks: list[Task], done: set[str]) -> list[Task]:
+    """The tasks with the cases not in ``done`` (tasks whose cases are all done are dropped).
+
+    A task partly done (possible only if parts were removed by hand) is rebuilt for its
+    missing cases as rectangular blocks, so no finished case is run twice.
+    """
+    out = []
+    for t in tasks:
+        missing = [c for c in t.cases if c.case_id not in done]
+        if not missing:
+            continue
+        if len(missing) == len(t.cases):
+            out.append(t)
+            continue
+        for c in missing:  # rare path: one task per missing case
+            out.append(
+                make_task(
+                    t.record, t.vehicle, t.azimuth_deg, t.band_hz, (c.pga_cm_s2,), (c.speed_kmh,)
+                )
+            )
+    return out

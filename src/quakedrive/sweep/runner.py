@@ -1,0 +1,169 @@
+"""What a worker does with one task: read the record, prepare it, run ``simulate_batch``.
+
+:func:`run_task` is the default *case runner* of :func:`quakedrive.sweep.run_sweep`; any
+function ``runner(task) -> pandas.DataFrame`` with one row per case of the task (columns of
+:data:`quakedrive.sweep.store.COLUMNS`) can replace it (tests and benchmarks do).  The worker
+receives only paths and reader options and reads the files itself, so no arrays travel from the
+client.
+
+A task that cannot be run (the record does not read, the model raises) is not an exception: it
+becomes one row per case with ``status = "failed"`` and the reason in ``message``, and the sweep
+goes on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from quakedrive.sweep.cases import Task
+
+#: Shown in ``message`` when the whole task failed, before the reason.
+FAILED = "failed"
+
+
+def _base_rows(task: Task, station: str | None = None) -> list[dict]:
+    return [
+        {
+            "case_id": c.case_id,
+            "task_id": task.task_id,
+            "record": task.record.name,
+            "station": station if station is not None else task.record.name,
+            "vehicle": task.vehicle.label,
+            "azimuth_deg": np.nan if task.azimuth_deg is None else float(task.azimuth_deg),
+            "speed_kmh": float(c.speed_kmh),
+            "pga_target_cm_s2": np.nan if c.pga_cm_s2 is None else float(c.pga_cm_s2),
+        }
+        for c in task.cases
+    ]
+
+
+def failed_rows(task: Task, message: str, station: str | None = None) -> pd.DataFrame:
+    """One row per case of ``task`` with status ``"failed"`` and ``message``."""
+    rows = _base_rows(task, station)
+    for r in rows:
+        r.update(status=FAILED, message=" ".join(str(message).split()), events="[]")
+    return pd.DataFrame(rows)
+
+
+def _describe(err: BaseException) -> str:
+    from quakedrive.errors import QuakedriveError
+
+    if isinstance(err, QuakedriveError):
+        return str(err)
+    return f"{type(err).__name__}: {err}"
+
+
+def transverse_measures(y_cm_s2: np.ndarray, dt: float) -> dict[str, float]:
+    """Intensity measures of the applied transverse motion that scale simply with its factor.
+
+    Returns PGA [cm/s2], PGV [cm/s], PGD [cm], SI [cm/s] and Arias intensity [m/s] of ``y``
+    (see :mod:`quakedrive.intensity`).  For the motion times ``f`` the first four are ``f``
+    times these and Arias is ``f**2`` times (all are linear, or quadratic for Arias, in the
+    acceleration).
+    """
+    from quakedrive import intensity
+
+    return {
+        "pga_transverse_cm_s2": float(intensity.pga(y_cm_s2)),
+        "pgv_transverse_cm_s": float(intensity.pgv(y_cm_s2, dt)),
+        "pgd_transverse_cm": float(intensity.pgd(y_cm_s2, dt)),
+        "si_cm_s": float(intensity.si_value(y_cm_s2, dt)),
+        "arias_m_s": float(intensity.arias_intensity(y_cm_s2, dt)),
+    }
+
+
+def _one_numba_thread_on_dask_workers() -> None:
+    """On a Dask worker, the kernel's ``prange`` gets one thread: the parallelism is the
+    workers' (one task per worker thread); more would oversubscribe the cores."""
+    try:
+        from distributed import get_worker
+
+        get_worker()
+    except (ImportError, ValueError):
+        return
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def run_task(task: Task) -> pd.DataFrame:
+    """Run one task on a worker: read, prepare, scale and integrate its cases.
+
+    Steps: ``quakedrive.io.read(*files, **reader_options)``; ``simulate.prepare`` with the
+    task's azimuth (or the record's transverse choice) and band, unscaled; the scale factor of
+    each level is ``pga_target / PGA_transverse`` of the prepared motion (paper's step 4: one
+    factor for all three components); ``simulate_batch`` for the levels x speeds.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case of the task, in the task's order.
+    """
+    from quakedrive.io import read
+    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.vehicle import get_vehicle
+
+    _one_numba_thread_on_dask_workers()
+    rec = task.record
+    try:
+        gm = read(*rec.files, **dict(rec.reader_options))
+    except Exception as err:  # a bad record must not stop the sweep
+        return failed_rows(task, f"cannot read the record: {_describe(err)}")
+    station = gm.station.code if getattr(gm, "station", None) is not None else rec.name
+    try:
+        az = task.azimuth_deg if task.azimuth_deg is not None else rec.azimuth_deg
+        if az is None:
+            motion = prepare(gm, pga=None, transverse=rec.transverse, band=task.band_hz)
+        else:
+            motion = prepare(gm, pga=None, azimuth=az, band=task.band_hz)
+        ims = transverse_measures(np.asarray(motion.y), motion.dt)
+        pga0 = ims["pga_transverse_cm_s2"]
+        if not pga0 > 0:
+            return failed_rows(task, "the transverse motion is zero: cannot scale it", station)
+        scales = [1.0 if p is None else p / pga0 for p in task.levels]
+        res = simulate_batch(
+            motion,
+            scales=scales,
+            speeds_kmh=list(task.speeds_kmh),
+            vehicle=get_vehicle(task.vehicle.ref),
+        )
+    except Exception as err:  # numerical or model failure: rows, not a crash
+        return failed_rows(task, _describe(err), station)
+
+    rows = _base_rows(task, station)
+    azimuth = float(getattr(motion, "azimuth_deg", np.nan))
+    recs = res.to_dict("records")
+    used = [False] * len(recs)
+    for row, case in zip(rows, task.cases, strict=True):
+        f = 1.0 if case.pga_cm_s2 is None else case.pga_cm_s2 / pga0
+        j = next(
+            (
+                k
+                for k, r in enumerate(recs)
+                if not used[k]
+                and math.isclose(float(r["scale"]), f, rel_tol=1e-9)
+                and math.isclose(float(r["speed_kmh"]), case.speed_kmh, rel_tol=1e-12)
+            ),
+            None,
+        )
+        if j is None:
+            row.update(status=FAILED, message="simulate_batch returned no row for this case")
+            continue
+        used[j] = True
+        out = dict(recs[j])
+        out.pop("vehicle", None)
+        row.update(out)
+        row["azimuth_deg"] = azimuth
+        row["scale"] = f
+        row["pgd_transverse_cm"] = f * ims["pgd_transverse_cm"]
+        row["si_cm_s"] = f * ims["si_cm_s"]
+        row["arias_m_s"] = f * f * ims["arias_m_s"]
+        for k, v in (
+            ("pga_transverse_cm_s2", f * pga0),
+            ("pgv_transverse_cm_s", f * ims["pgv_transverse_cm_s"]),
+        ):
+            row.setdefault(k, v)
+    return pd.DataFrame(rows)

@@ -1,0 +1,497 @@
+"""The sweep specification (a TOML file): reading and validation.
+
+A spec names the records, the target PGA levels, the speeds, the vehicles and (optionally) the
+road azimuths of a sweep.  :func:`load_spec` checks *every* key before anything runs and raises a
+single :class:`~quakedrive.errors.InputError` that lists each problem with its key, so that a
+user fixes a spec in one go.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+from quakedrive.errors import InputError, QuakedriveError
+
+#: Keys a spec may have (anything else is reported as unknown: typos must not pass silently).
+SPEC_KEYS = (
+    "records",
+    "pga_cm_s2",
+    "speed_kmh",
+    "vehicles",
+    "azimuths",
+    "band_hz",
+    "batch_size",
+    "reader_options",
+    "transverse",
+)
+#: Reader options a spec may give for globbed record files (see :func:`quakedrive.io.read`).
+READER_KEYS = ("format", "columns", "units", "dt")
+#: Road-azimuth choices by transverse component, as in ``simulate.prepare``.
+TRANSVERSE_CHOICES = ("NS", "EW")
+_GLOB_CHARS = set("*?[")
+
+
+@dataclass(frozen=True)
+class RecordSpec:
+    """One record of a sweep, as the workers will load it.
+
+    Attributes
+    ----------
+    name : str
+        Record name (the manifest's, or the files' common stem for globbed records).
+    files : tuple of str
+        Absolute paths of the record's files (sent to the workers, which read them).
+    file_keys : tuple of str
+        The same paths relative to the spec's folder (POSIX), used in the case ids so that a spec
+        moved with its data gives the same ids.
+    reader_options : dict
+        Keyword arguments of :func:`quakedrive.io.read`.
+    transverse : str
+        ``"NS"`` or ``"EW"``: which horizontal component is transverse by default.
+    azimuth_deg : float or None
+        Road azimuth [deg] given by the manifest (overrides ``transverse``).
+    """
+
+    name: str
+    files: tuple[str, ...]
+    file_keys: tuple[str, ...]
+    reader_options: Mapping[str, Any] = field(default_factory=dict)
+    transverse: str = "NS"
+    azimuth_deg: float | None = None
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """A vehicle of a sweep: a preset name or a vehicle TOML file.
+
+    Attributes
+    ----------
+    label : str
+        As written in the spec (the ``vehicle`` column of the results).
+    ref : str
+        What :func:`quakedrive.vehicle.get_vehicle` is given on the worker (name or absolute path).
+    key : str
+        Stable key for case ids (the name, or the path relative to the spec's folder).
+    digest : str
+        SHA-256 of the vehicle file's bytes ('' for a preset), part of the spec hash.
+    """
+
+    label: str
+    ref: str
+    key: str
+    digest: str = ""
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep specification.
+
+    Attributes
+    ----------
+    source : str
+        The spec file.
+    text : str
+        Its text (copied into the output folder).
+    records : tuple of RecordSpec
+    pga_cm_s2 : tuple of float or None
+        Target PGA levels [cm/s2] of the transverse component; None = records run unscaled.
+    speed_kmh : tuple of float
+        Vehicle speeds [km/h].
+    vehicles : tuple of VehicleSpec
+    azimuths_deg : tuple of float or None
+        Road azimuths [deg]; None = each record's own transverse choice.
+    band_hz : tuple of float
+        Band-pass corners [Hz] (``simulate.prepare``'s ``band``).
+    batch_size : int or None
+        Most cases per task; None = one task per record x vehicle x azimuth.
+    """
+
+    source: str
+    text: str
+    records: tuple[RecordSpec, ...]
+    pga_cm_s2: tuple[float, ...] | None
+    speed_kmh: tuple[float, ...]
+    vehicles: tuple[VehicleSpec, ...]
+    azimuths_deg: tuple[float, ...] | None = None
+    band_hz: tuple[float, float] = (0.2, 10.0)
+    batch_size: int | None = None
+
+    @property
+    def n_cases(self) -> int:
+        """Number of cases = records x vehicles x azimuths x levels x speeds."""
+        n_az = 1 if self.azimuths_deg is None else len(self.azimuths_deg)
+        n_pga = 1 if self.pga_cm_s2 is None else len(self.pga_cm_s2)
+        return len(self.records) * len(self.vehicles) * n_az * n_pga * len(self.speed_kmh)
+
+    def canonical(self) -> dict:
+        """The spec's content as plain data (no comments, no absolute paths)."""
+        return {
+            "records": [
+                {
+                    "name": r.name,
+                    "files": list(r.file_keys),
+                    "reader_options": _plain(r.reader_options),
+                    "transverse": r.transverse,
+                    "azimuth_deg": r.azimuth_deg,
+                }
+                for r in self.records
+            ],
+            "pga_cm_s2": None if self.pga_cm_s2 is None else list(self.pga_cm_s2),
+            "speed_kmh": list(self.speed_kmh),
+            "vehicles": [{"key": v.key, "sha256": v.digest} for v in self.vehicles],
+            "azimuths_deg": None if self.azimuths_deg is None else list(self.azimuths_deg),
+            "band_hz": list(self.band_hz),
+            "batch_size": self.batch_size,
+        }
+
+    @property
+    def spec_hash(self) -> str:
+        """SHA-256 (hex) of :meth:`canonical`: equal for specs that define the same sweep."""
+        blob = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in sorted(obj.items())}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def _rel(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(path.resolve(), base.resolve())).as_posix()
+
+
+# -- validation helpers -------------------------------------------------------------------------
+def _number_list(
+    data: dict, key: str, errors: list, *, positive: bool = True, allow_zero: bool = False
+) -> tuple[float, ...] | None:
+    value = data[key]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = [value]
+    if not isinstance(value, list) or not value:
+        errors.append((key, f"expected a non-empty list of numbers, got {value!r}"))
+        return None
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            errors.append((key, f"item {i + 1} must be a finite number, got {v!r}"))
+            return None
+        if positive and (v < 0 or (v == 0 and not allow_zero)):
+            errors.append((key, f"item {i + 1} must be > 0, got {v!r}"))
+            return None
+        out.append(float(v))
+    if len(set(out)) != len(out):
+        errors.append((key, f"values must be distinct, got {value!r}"))
+        return None
+    return tuple(out)
+
+
+def _reader_options(value: Any, key: str, errors: list) -> dict:
+    if not isinstance(value, dict):
+        errors.append((key, f"expected a table of reader options, got {value!r}"))
+        return {}
+    opts = {}
+    for k, v in value.items():
+        if k not in READER_KEYS:
+            errors.append((f"{key}.{k}", f"unknown reader option; expected one of {READER_KEYS}"))
+            continue
+        if k == "columns":
+            if isinstance(v, str):
+                v = [c.strip() for c in v.split(",")]
+            if not (isinstance(v, list) and v and all(isinstance(c, str) for c in v)):
+                errors.append((f"{key}.{k}", f"expected a list of column names, got {v!r}"))
+                continue
+        elif k == "dt":
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+                errors.append((f"{key}.{k}", f"expected a sampling interval > 0 [s], got {v!r}"))
+                continue
+            v = float(v)
+        elif not isinstance(v, str):
+            errors.append((f"{key}.{k}", f"expected a string, got {v!r}"))
+            continue
+        opts[k] = v
+    return opts
+
+
+def _glob_files(pattern: str, base: Path, errors: list) -> list[Path]:
+    full = pattern if os.path.isabs(pattern) else str(base / pattern)
+    matches = sorted(Path(p) for p in glob.glob(full) if Path(p).is_file())
+    if not matches:
+        errors.append(("records", f"{pattern!r} matches no file"))
+    return matches
+
+
+#: Component-file extensions of one station (K-NET; KiK-net borehole 1 and surface 2).
+COMPONENT_FAMILIES = (("NS", "EW", "UD"), ("NS1", "EW1", "UD1"), ("NS2", "EW2", "UD2"))
+
+
+def _with_siblings(files: list[Path]) -> list[Path]:
+    """Add the other components of K-NET/KiK-net files: ``X.NS`` brings ``X.EW``, ``X.UD``."""
+    out = list(files)
+    for p in files:
+        ext = p.suffix[1:]
+        fam = next((f for f in COMPONENT_FAMILIES if ext.upper() in f), None)
+        if fam is None:
+            continue
+        for other in fam:
+            o = other if ext.isupper() else other.lower()
+            sib = p.with_suffix("." + o)
+            if sib != p and sib.is_file() and sib not in out:
+                out.append(sib)
+    return out
+
+
+def _group_by_stem(
+    files: list[Path], base: Path, reader_options: dict, transverse: str
+) -> list[RecordSpec]:
+    """One record per (folder, stem): ``SMN002.NS``, ``SMN002.EW``, ``SMN002.UD`` -> SMN002."""
+    groups: dict[Path, list[Path]] = {}
+    for p in files:
+        groups.setdefault(p.resolve().parent / p.stem, [])
+        if p.resolve() not in groups[p.resolve().parent / p.stem]:
+            groups[p.resolve().parent / p.stem].append(p.resolve())
+    return [
+        RecordSpec(
+            name=stem.name,
+            files=tuple(str(f) for f in sorted(fs)),
+            file_keys=tuple(_rel(f, base) for f in sorted(fs)),
+            reader_options=dict(reader_options),
+            transverse=transverse,
+        )
+        for stem, fs in sorted(groups.items())
+    ]
+
+
+def _records_from_manifest(path: Path, base: Path, errors: list) -> list[RecordSpec]:
+    from quakedrive.manifest import load_manifest
+
+    try:
+        entries = load_manifest(path)
+    except QuakedriveError as err:
+        errors.append(("records", str(err)))
+        return []
+    out = []
+    for e in entries:
+        files = [Path(f) if os.path.isabs(f) else (path.parent / f) for f in e.files]
+        missing = [str(f) for f in files if not f.is_file()]
+        if missing:
+            errors.append(("records", f"{path}: record {e.name!r}: no file {missing[0]}"))
+            continue
+        az = getattr(e, "azimuth", None)
+        out.append(
+            RecordSpec(
+                name=e.name,
+                files=tuple(str(f.resolve()) for f in files),
+                file_keys=tuple(_rel(f, base) for f in files),
+                reader_options=dict(getattr(e, "reader_options", None) or {}),
+                transverse=getattr(e, "transverse", None) or "NS",
+                azimuth_deg=None if az is None else float(az),
+            )
+        )
+    return out
+
+
+def _vehicles(value: Any, base: Path, errors: list) -> tuple[VehicleSpec, ...]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        errors.append(("vehicles", f"expected a list of preset names or TOML paths, got {value!r}"))
+        return ()
+    if len(set(value)) != len(value):
+        errors.append(("vehicles", f"vehicles must be distinct, got {value!r}"))
+        return ()
+    try:
+        from quakedrive.vehicle import get_vehicle
+    except ImportError:  # pragma: no cover - the vehicle module is part of the package
+        get_vehicle = None
+    out = []
+    for v in value:
+        if v.lower().endswith(".toml"):
+            p = Path(v) if os.path.isabs(v) else base / v
+            if not p.is_file():
+                errors.append(("vehicles", f"vehicle file {v!r} not found"))
+                continue
+            ref, key, digest = str(p.resolve()), _rel(p, base), _sha256_file(p)
+        else:
+            ref, key, digest = v, v, ""
+        if get_vehicle is not None:
+            try:
+                get_vehicle(ref)
+            except QuakedriveError as err:
+                errors.append(("vehicles", str(err)))
+                continue
+        out.append(VehicleSpec(label=v, ref=ref, key=key, digest=digest))
+    return tuple(out)
+
+
+def _sha256_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def parse_spec(data: dict, source: str | Path, text: str = "") -> SweepSpec:
+    """Validate a spec already parsed from TOML; relative paths are taken from its folder.
+
+    Parameters
+    ----------
+    data : dict
+        The TOML tables.
+    source : str or Path
+        The spec file (its folder is the base of relative paths; named in errors).
+    text : str
+        The spec's text, kept to be copied into the output folder.
+
+    Returns
+    -------
+    SweepSpec
+
+    Raises
+    ------
+    InputError
+        One error naming ``source`` and listing every bad key.
+    """
+    source = Path(source)
+    base = source.parent
+    errors: list[tuple[str, str]] = []
+
+    for k in data:
+        if k not in SPEC_KEYS:
+            errors.append((k, f"unknown key; expected one of {', '.join(SPEC_KEYS)}"))
+
+    transverse = data.get("transverse", "NS")
+    if transverse not in TRANSVERSE_CHOICES:
+        errors.append(("transverse", f"expected 'NS' or 'EW', got {transverse!r}"))
+        transverse = "NS"
+    reader_options = _reader_options(data.get("reader_options", {}), "reader_options", errors)
+
+    records: list[RecordSpec] = []
+    if "records" not in data:
+        errors.append(("records", "missing: a manifest path, a list of them, or a glob of files"))
+    else:
+        value = data["records"]
+        items = [value] if isinstance(value, str) else value
+        if not isinstance(items, list) or not items or not all(isinstance(i, str) for i in items):
+            errors.append(("records", f"expected a path, a glob or a list of them, got {value!r}"))
+            items = []
+        files: list[Path] = []
+        for item in items:
+            if _GLOB_CHARS & set(item):
+                files += _glob_files(item, base, errors)
+                continue
+            p = Path(item) if os.path.isabs(item) else base / item
+            if not p.is_file():
+                errors.append(("records", f"{item!r} not found"))
+            elif p.suffix.lower() == ".toml":
+                records += _records_from_manifest(p, base, errors)
+            else:
+                files.append(p)
+        records += _group_by_stem(_with_siblings(files), base, reader_options, transverse)
+        names = [r.name for r in records]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            errors.append(("records", f"record names must be unique; repeated: {', '.join(dup)}"))
+
+    pga = None
+    if "pga_cm_s2" in data:
+        pga = _number_list(data, "pga_cm_s2", errors)
+    if "speed_kmh" not in data:
+        errors.append(("speed_kmh", "missing: a list of speeds [km/h]"))
+        speeds = None
+    else:
+        speeds = _number_list(data, "speed_kmh", errors)
+    if "vehicles" not in data:
+        errors.append(("vehicles", "missing: a list of preset names or vehicle TOML paths"))
+        vehicles: tuple[VehicleSpec, ...] = ()
+    else:
+        vehicles = _vehicles(data["vehicles"], base, errors)
+
+    azimuths = None
+    if "azimuths" in data:
+        azimuths = _number_list(data, "azimuths", errors, allow_zero=True)
+        if azimuths is not None and any(not 0 <= a < 360 for a in azimuths):
+            errors.append(("azimuths", f"road azimuths must be in [0, 360) deg, got {azimuths}"))
+            azimuths = None
+
+    band = (0.2, 10.0)
+    if "band_hz" in data:
+        b = data["band_hz"]
+        ok = (
+            isinstance(b, list)
+            and len(b) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in b)
+            and 0 < b[0] < b[1]
+        )
+        if not ok:
+            errors.append(("band_hz", f"expected [low, high] with 0 < low < high [Hz], got {b!r}"))
+        else:
+            band = (float(b[0]), float(b[1]))
+
+    batch_size = None
+    if "batch_size" in data:
+        bs = data["batch_size"]
+        if isinstance(bs, bool) or not isinstance(bs, int) or bs < 1:
+            errors.append(("batch_size", f"expected an integer >= 1, got {bs!r}"))
+        else:
+            batch_size = bs
+
+    if errors:
+        if len(errors) == 1:
+            raise InputError(source, errors[0][1], key=errors[0][0])
+        listed = "; ".join(f"[{k}] {m}" for k, m in errors)
+        raise InputError(source, f"{len(errors)} errors: {listed}")
+    return SweepSpec(
+        source=str(source),
+        text=text,
+        records=tuple(records),
+        pga_cm_s2=pga,
+        speed_kmh=speeds or (),
+        vehicles=vehicles,
+        azimuths_deg=azimuths,
+        band_hz=band,
+        batch_size=batch_size,
+    )
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep spec TOML file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The spec file.
+
+    Returns
+    -------
+    SweepSpec
+
+    Raises
+    ------
+    InputError
+        When the file is missing or not TOML, or (one error listing them all) when keys are
+        wrong.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise InputError(path, f"cannot read the spec: {err.strerror or err}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        line = getattr(err, "lineno", None)
+        raise InputError(path, f"not valid TOML: {err}", line=line) from None
+    return parse_spec(data, path, text)
