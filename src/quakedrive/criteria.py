@@ -1,0 +1,423 @@
+"""Failure criteria: from the summary of one run to "did this case fail?".
+
+Each criterion reads the summary columns of a sweep results table (one row per case, see
+``docs/ARCHITECTURE.md``) and returns one boolean per case.  The criteria and their sources are
+described in ``docs/decisions.md``.
+
+Names (as parsed by :func:`parse_criterion`)
+
+=========================  =======================================================  ===========
+name                       fails when                                               default
+=========================  =======================================================  ===========
+``lane-departure[=M]``     max abs Y (relative lateral displacement, Eq. (6b)) in   M = (3.5 -
+                           the evaluation window > lateral margin M [m]             width) / 2
+``lift-off``               min tyre load W_total (Eq. (15)) <= 0 N
+``load-transfer[=LTR]``    max abs (W_left - W_right)/(W_left + W_right) >= LTR     LTR = 1.0
+``sideslip``               an axle's friction is fully used: max abs Fy / D >= 1
+                           (Eqs. (8)-(9c))
+``lateral-velocity=V``     max abs v (Eq. (11b)) >= V [m/s]
+``yaw-rate=R``             max abs r (Eq. (2)) >= R [rad/s]
+``abs-acc=A``              max abs a_TR (Eq. (21)) >= A [m/s2]
+=========================  =======================================================  ===========
+
+A case whose run ended in a spin-out (``status == "spin-out"``) fails every criterion: the vehicle
+has lost control and its maxima are only those up to the end of the run.  Cases whose run failed
+(``status == "failed"``) have no usable values: :func:`usable_cases` removes them (and says how
+many), :func:`evaluate` refuses them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from quakedrive.errors import InputError, ParameterError
+
+#: Lane width of Japanese expressways [m] (Road Structure Ordinance, class 1: 3.5 m).
+LANE_WIDTH_M = 3.5
+#: Default driver perception-reaction time [s] added to the end of strong motion (Green 2000).
+REACTION_TIME_S = 1.5
+#: Default sampling interval of ``lateral_displacement_envelope_m`` [s] (docs/ARCHITECTURE.md).
+ENVELOPE_DT_S = 0.5
+#: Overall widths [m] of the vehicle presets, used when ``quakedrive.vehicle`` gives none.
+#: ``compact``: the Honda Civic of the paper (Japan's compact class is at most 1.70 m).
+VEHICLE_WIDTHS_M: dict[str, float] = {"compact": 1.695}
+
+#: criterion name -> (summary column, unit, needs a value, default threshold)
+CRITERIA: dict[str, tuple[str, str, bool, float | None]] = {
+    "lane-departure": ("max_lateral_displacement_m", "m", False, None),
+    "lift-off": ("min_tyre_load_n", "N", False, 0.0),
+    "load-transfer": ("max_load_transfer_ratio", "-", False, 1.0),
+    "sideslip": ("max_friction_use_front", "-", False, 1.0),
+    "lateral-velocity": ("max_lateral_velocity_m_s", "m/s", True, None),
+    "yaw-rate": ("max_yaw_rate_rad_s", "rad/s", True, None),
+    "abs-acc": ("max_abs_acc_transverse_m_s2", "m/s2", True, None),
+}
+
+#: criterion name -> the continuous response (positive) whose dispersion measures an index
+RESPONSE_COLUMN: dict[str, str] = {
+    "lane-departure": "max_lateral_displacement_m",
+    "lift-off": "max_load_transfer_ratio",
+    "load-transfer": "max_load_transfer_ratio",
+    "sideslip": "max_friction_use_front/rear",
+    "lateral-velocity": "max_lateral_velocity_m_s",
+    "yaw-rate": "max_yaw_rate_rad_s",
+    "abs-acc": "max_abs_acc_transverse_m_s2",
+}
+
+WINDOWS = ("reaction", "record")
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """One failure criterion.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`CRITERIA`.
+    threshold : float or None
+        The limit in the criterion's unit; ``None`` for ``lane-departure`` means the margin
+        ``(lane_width_m - vehicle width) / 2`` of each row's vehicle.
+    window : {"reaction", "record"}
+        Lane departure only: ``"reaction"`` evaluates max abs Y up to the end of strong motion
+        plus ``reaction_time_s`` (read from the envelope); ``"record"`` over the whole run.
+    reaction_time_s : float
+        Driver perception-reaction time [s] (default 1.5 s, Green 2000).
+    lane_width_m : float
+        Lane width [m] (default 3.5 m).
+    """
+
+    name: str
+    threshold: float | None = None
+    window: str = "reaction"
+    reaction_time_s: float = REACTION_TIME_S
+    lane_width_m: float = LANE_WIDTH_M
+
+    @property
+    def label(self) -> str:
+        """The criterion as the user spells it, e.g. ``"yaw-rate=0.1"``."""
+        if self.threshold is None or (
+            not CRITERIA[self.name][2] and self.threshold == CRITERIA[self.name][3]
+        ):
+            return self.name
+        return f"{self.name}={self.threshold:g}"
+
+    @property
+    def unit(self) -> str:
+        return CRITERIA[self.name][1]
+
+    @property
+    def response_column(self) -> str:
+        """The continuous response used for the index efficiency (dispersion)."""
+        if self.name == "lane-departure" and self.window == "reaction":
+            return "lateral_displacement_envelope_m"
+        return RESPONSE_COLUMN[self.name]
+
+    def as_dict(self) -> dict:
+        out = {
+            "name": self.name,
+            "label": self.label,
+            "threshold": self.threshold,
+            "unit": self.unit,
+            "response_column": self.response_column,
+        }
+        if self.name == "lane-departure":
+            out.update(
+                window=self.window,
+                reaction_time_s=self.reaction_time_s,
+                lane_width_m=self.lane_width_m,
+            )
+        return out
+
+
+def parse_criterion(
+    text: str,
+    *,
+    window: str = "reaction",
+    reaction_time_s: float = REACTION_TIME_S,
+    lane_width_m: float = LANE_WIDTH_M,
+) -> Criterion:
+    """Parse ``NAME[=VALUE]`` into a :class:`Criterion`.
+
+    Parameters
+    ----------
+    text : str
+        e.g. ``"lane-departure"``, ``"lane-departure=0.5"``, ``"yaw-rate=0.1"``.
+    window, reaction_time_s, lane_width_m
+        See :class:`Criterion`.
+
+    Returns
+    -------
+    Criterion
+
+    Raises
+    ------
+    ParameterError
+        Unknown name, missing/unparseable/non-positive value, or bad window options.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise ParameterError("criterion", "empty; expected NAME[=VALUE], e.g. yaw-rate=0.1")
+    name, sep, value = text.strip().partition("=")
+    name = name.strip().lower()
+    if name not in CRITERIA:
+        raise ParameterError(
+            "criterion", f"unknown criterion {name!r}; expected one of {', '.join(CRITERIA)}"
+        )
+    _, unit, needs_value, default = CRITERIA[name]
+    threshold: float | None = default
+    if sep:
+        if name in ("lift-off", "sideslip"):
+            raise ParameterError("criterion", f"{name!r} takes no value (got {value!r})")
+        try:
+            threshold = float(value)
+        except ValueError:
+            raise ParameterError(
+                "criterion", f"{name}: value {value!r} is not a number [{unit}]"
+            ) from None
+        if not math.isfinite(threshold) or threshold <= 0:
+            raise ParameterError("criterion", f"{name}: value must be > 0 [{unit}], got {value}")
+    elif needs_value:
+        raise ParameterError("criterion", f"{name!r} needs a value: {name}=X [{unit}]")
+    if window not in WINDOWS:
+        raise ParameterError("window", f"expected one of {', '.join(WINDOWS)}, got {window!r}")
+    if not math.isfinite(reaction_time_s) or reaction_time_s < 0:
+        raise ParameterError("reaction_time_s", f"must be >= 0 [s], got {reaction_time_s}")
+    if not math.isfinite(lane_width_m) or lane_width_m <= 0:
+        raise ParameterError("lane_width_m", f"must be > 0 [m], got {lane_width_m}")
+    return Criterion(name, threshold, window, float(reaction_time_s), float(lane_width_m))
+
+
+def lateral_margin(vehicle_width_m: float, lane_width_m: float = LANE_WIDTH_M) -> float:
+    """Free lateral space on each side of a vehicle centred in its lane [m].
+
+    ``(lane_width_m - vehicle_width_m) / 2``; 3.5 m and 1.695 m give 0.9025 m.
+    """
+    margin = (lane_width_m - vehicle_width_m) / 2.0
+    if not margin > 0:
+        raise ParameterError(
+            "lane_width_m",
+            f"the vehicle ({vehicle_width_m} m) does not fit in the lane ({lane_width_m} m)",
+        )
+    return margin
+
+
+def vehicle_width(name: str) -> float:
+    """Overall width [m] of a vehicle preset (``quakedrive.vehicle`` if it knows it)."""
+    try:
+        from quakedrive.vehicle import get_vehicle
+
+        veh = get_vehicle(name)
+        for attr in ("width", "width_m", "overall_width", "overall_width_m"):
+            w = getattr(veh, attr, None)
+            if w is not None and float(w) > 0:
+                return float(w)
+    except Exception:  # noqa: BLE001 - an unknown preset falls back to the table below
+        pass
+    if name in VEHICLE_WIDTHS_M:
+        return VEHICLE_WIDTHS_M[name]
+    raise ParameterError(
+        "criterion",
+        f"lane-departure: width of vehicle {name!r} unknown; give the margin: lane-departure=M",
+    )
+
+
+# ---------------------------------------------------------------------------------- tables
+
+
+def required_columns(criterion: Criterion) -> list[str]:
+    """Summary columns :func:`evaluate` needs for ``criterion``."""
+    if criterion.name == "sideslip":
+        cols = ["max_friction_use_front", "max_friction_use_rear"]
+    else:
+        cols = [CRITERIA[criterion.name][0]]
+    if criterion.name == "lane-departure":
+        if criterion.threshold is None:
+            cols.append("vehicle")
+        if criterion.window == "reaction":
+            cols += ["lateral_displacement_envelope_m", "t_strong_motion_end_s"]
+    return cols
+
+
+def check_columns(df: pd.DataFrame, columns: Iterable[str], source: str | Path | None) -> None:
+    """Raise :class:`InputError` naming ``source`` and the first missing column."""
+    for col in columns:
+        if col not in df.columns:
+            raise InputError(source, "missing column of the sweep results table", key=col)
+
+
+def read_results(path: str | Path, columns: Sequence[str] = ()) -> pd.DataFrame:
+    """Read a sweep results table (Parquet file or dataset directory) and check its columns.
+
+    Parameters
+    ----------
+    path : str or Path
+        The Parquet dataset directory (or one file) written by ``quakedrive sweep``.
+    columns : sequence of str
+        Columns that must be present.
+
+    Raises
+    ------
+    InputError
+        The path does not exist, is not Parquet, is empty, or lacks a column.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(path, "no such file or directory (expected a sweep results table)")
+    try:
+        df = pd.read_parquet(path)
+    except Exception as err:  # noqa: BLE001 - any reader failure is a bad input file
+        raise InputError(path, f"not a readable Parquet table ({type(err).__name__})") from None
+    if len(df) == 0:
+        raise InputError(path, "the results table has no rows")
+    check_columns(df, columns, path)
+    return df.reset_index(drop=True)
+
+
+def usable_cases(df: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """Drop cases whose run failed (``status == "failed"``); return them and how many went."""
+    if "status" not in df.columns:
+        return df, 0
+    bad = df["status"].astype(str) == "failed"
+    return df.loc[~bad].reset_index(drop=True), int(bad.sum())
+
+
+def _numeric(df: pd.DataFrame, col: str, source) -> np.ndarray:
+    try:
+        values = df[col].to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(source, "column is not numeric", key=col) from None
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(source, f"non-finite value in row {row} ({int(bad.sum())} rows)", key=col)
+    return values
+
+
+def windowed_displacement(
+    envelopes: Sequence, t_end_s: np.ndarray, envelope_dt_s: np.ndarray | float
+) -> np.ndarray:
+    """Max abs Y [m] up to ``t_end_s``, read from running-max envelopes.
+
+    ``envelope[k]`` is max abs Y over [0, k dt].  The value taken is the last sample at or
+    before ``t_end_s`` (``k = floor(t_end / dt)``), so a departure after the window never
+    counts; a run shorter than the window gives its last sample (the whole run).
+
+    Parameters
+    ----------
+    envelopes : sequence of array-like
+        One running-max envelope per case [m].
+    t_end_s : ndarray
+        End of the evaluation window per case [s].
+    envelope_dt_s : float or ndarray
+        Envelope sampling interval [s].
+    """
+    t_end_s = np.asarray(t_end_s, dtype=float)
+    dt = np.broadcast_to(np.asarray(envelope_dt_s, dtype=float), t_end_s.shape)
+    out = np.empty(t_end_s.shape)
+    for i, env in enumerate(envelopes):
+        env = np.asarray(env, dtype=float)
+        if env.ndim != 1 or env.size == 0 or not np.isfinite(env).all():
+            raise ValueError(f"row {i}: envelope is empty or not finite")
+        k = int(np.floor(t_end_s[i] / dt[i] + 1e-9))
+        out[i] = env[min(max(k, 0), env.size - 1)]
+    return out
+
+
+def response_values(
+    df: pd.DataFrame,
+    criterion: Criterion,
+    *,
+    source: str | Path | None = None,
+    envelope_dt_s: float = ENVELOPE_DT_S,
+) -> np.ndarray:
+    """The criterion's response per case, in its unit (what :func:`evaluate` compares).
+
+    lane-departure: windowed max abs Y [m]; sideslip: max of front and rear friction use;
+    the others: their column.
+    """
+    check_columns(df, required_columns(criterion), source)
+    if criterion.name == "sideslip":
+        return np.maximum(
+            _numeric(df, "max_friction_use_front", source),
+            _numeric(df, "max_friction_use_rear", source),
+        )
+    if criterion.name == "lane-departure" and criterion.window == "reaction":
+        t_end = _numeric(df, "t_strong_motion_end_s", source) + criterion.reaction_time_s
+        dt = (
+            _numeric(df, "envelope_dt_s", source)
+            if "envelope_dt_s" in df.columns
+            else envelope_dt_s
+        )
+        if np.any(np.asarray(dt) <= 0):
+            raise InputError(source, "envelope interval must be > 0 [s]", key="envelope_dt_s")
+        try:
+            return windowed_displacement(df["lateral_displacement_envelope_m"], t_end, dt)
+        except (TypeError, ValueError) as err:
+            raise InputError(source, str(err), key="lateral_displacement_envelope_m") from None
+    return _numeric(df, CRITERIA[criterion.name][0], source)
+
+
+def thresholds(df: pd.DataFrame, criterion: Criterion, source=None) -> np.ndarray:
+    """The limit per case: the criterion's threshold, or each vehicle's lateral margin [m]."""
+    if criterion.threshold is not None:
+        return np.full(len(df), float(criterion.threshold))
+    widths = {v: vehicle_width(str(v)) for v in pd.unique(df["vehicle"])}
+    return np.array(
+        [lateral_margin(widths[v], criterion.lane_width_m) for v in df["vehicle"]], dtype=float
+    )
+
+
+def evaluate(
+    df: pd.DataFrame,
+    criterion: Criterion | str,
+    *,
+    source: str | Path | None = None,
+    envelope_dt_s: float = ENVELOPE_DT_S,
+) -> pd.Series:
+    """Which cases fail ``criterion``.
+
+    Parameters
+    ----------
+    df : DataFrame
+        Sweep results (summary columns of docs/ARCHITECTURE.md), one row per case.
+    criterion : Criterion or str
+        A criterion or its name (parsed by :func:`parse_criterion`).
+    source : str or Path, optional
+        Where ``df`` came from (named in errors).
+    envelope_dt_s : float
+        Envelope interval [s] when the table has no ``envelope_dt_s`` column.
+
+    Returns
+    -------
+    Series of bool
+        True where the case fails, indexed like ``df``, named after the criterion.
+
+    Raises
+    ------
+    InputError
+        A needed column is missing or has non-finite values, or a run failed.
+    """
+    if isinstance(criterion, str):
+        criterion = parse_criterion(criterion)
+    if "status" in df.columns and (df["status"].astype(str) == "failed").any():
+        n = int((df["status"].astype(str) == "failed").sum())
+        raise InputError(
+            source, f"{n} case(s) with status 'failed' (drop them first)", key="status"
+        )
+    value = response_values(df, criterion, source=source, envelope_dt_s=envelope_dt_s)
+    limit = thresholds(df, criterion, source)
+    if criterion.name == "lift-off":
+        failed = value <= limit
+    elif criterion.name == "lane-departure":
+        failed = value > limit
+    else:
+        failed = value >= limit
+    if "status" in df.columns:
+        failed = failed | (df["status"].astype(str) == "spin-out").to_numpy()
+    return pd.Series(failed, index=df.index, name=criterion.label)
