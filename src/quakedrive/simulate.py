@@ -545,7 +545,7 @@ def simulate_batch(
     progress : bool
         Show a rich progress bar on stderr (the cases then run in chunks of 256).
     **opts
-        ``dt_sim`` [s] (largest RK4 step, default 0.005), ``loop_tol`` (1e-12),
+        ``dt_sim`` [s] (largest RK4 step, default 0.01), ``loop_tol`` (1e-12),
         ``loop_max_iter`` (50), ``envelope_dt`` [s] (0.5), and any Vehicle field to override
         (``load_transfer="relative"``, ``slip_ratio``, ``spin_out_beta``, ...).
 
