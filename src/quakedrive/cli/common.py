@@ -11,7 +11,7 @@ from typing import Any
 import click
 import numpy as np
 
-from quakedrive.errors import EXIT_BAD_INPUT, QuakedriveError
+from quakedrive.errors import EXIT_BAD_INPUT, InputError, ParameterError, QuakedriveError
 
 
 def run_main(group: click.Group, argv: list[str] | None = None) -> int:
@@ -58,6 +58,57 @@ def emit_json(obj: Any) -> None:
     """Print one JSON object on stdout (and nothing else)."""
     sys.stdout.write(json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n")
     sys.stdout.flush()
+
+
+def figure_formats() -> set[str]:
+    """File extensions matplotlib can write (``png``, ``pdf``, ``svg``, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return set(FigureCanvasBase.get_supported_filetypes())
+
+
+def check_figure_path(path: str | Path | None, option: str) -> Path | None:
+    """Validate a figure file name before any work is done; None passes through.
+
+    The extension must be one matplotlib writes (else matplotlib would fail after the run, or
+    silently append ``.png`` to a name without one), and the path must not be a directory.
+
+    Raises
+    ------
+    ParameterError
+        No extension or an unsupported one, or ``path`` is an existing directory.
+    """
+    if path is None:
+        return None
+    p = Path(path)
+    if p.is_dir():
+        raise ParameterError(option, f"{p} is a directory; expected a figure file, e.g. fig.png")
+    ext = p.suffix.lower().lstrip(".")
+    formats = figure_formats()
+    if ext not in formats:
+        raise ParameterError(
+            option,
+            f"{p}: expected a figure file ending in one of "
+            f"{', '.join('.' + f for f in sorted(formats))}",
+        )
+    return p
+
+
+def make_dir(path: str | Path, option: str) -> Path:
+    """Create the output folder ``path`` (and parents); file-system errors -> InputError."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise InputError(p, f"is a file; {option} expects a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(p, f"cannot create the {option} folder: {err.strerror or err}") from None
+    return p
+
+
+def stderr_progress_enabled() -> bool:
+    """Progress bars only when stderr is a terminal (a pipe or a log gets just the result)."""
+    return sys.stderr.isatty()
 
 
 def json_option(f):

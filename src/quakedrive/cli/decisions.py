@@ -6,7 +6,14 @@ from pathlib import Path
 
 import click
 
-from quakedrive.cli.common import emit_json, json_option
+from quakedrive.cli.common import (
+    check_figure_path,
+    emit_json,
+    json_option,
+    make_dir,
+    stderr_progress_enabled,
+)
+from quakedrive.errors import InputError, ParameterError
 
 
 def _criterion_options(f):
@@ -62,6 +69,7 @@ def _stderr_progress():
         TimeElapsedColumn(),
         console=Console(stderr=True),
         transient=True,
+        disable=not stderr_progress_enabled(),
     )
 
 
@@ -86,7 +94,9 @@ def _stderr_progress():
 @click.option(
     "--level", type=float, default=0.90, show_default=True, help="Level of the bands (0-1)."
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed.")
+@click.option(
+    "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Bootstrap seed."
+)
 @click.option(
     "--rank-by",
     type=click.Choice(["dispersion", "loglik"]),
@@ -132,6 +142,8 @@ def fragility(
 
     crit = _parse(criterion_text, window, reaction_time_s, lane_width_m)
     indices = frag.parse_indices(im_text)
+    if not 0 < level < 1:  # checked again by analyse; here before the table is read
+        raise ParameterError("--level", f"must be in (0, 1), got {level}")
     cols = ["record", *criteria.required_columns(crit)] + [frag.INDICES[n][0] for n in indices]
     df = criteria.read_results(results, cols)
     with _stderr_progress() as progress:
@@ -151,12 +163,16 @@ def fragility(
     if plot_dir is not None:
         from quakedrive.plots.decisions import plot_fragility
 
-        plot_dir.mkdir(parents=True, exist_ok=True)
+        make_dir(plot_dir, "--plot")
         used, _ = criteria.usable_cases(df)
         failed = criteria.evaluate(used, crit, source=results).to_numpy()
         data = {n: (frag.index_values(used, n, results), failed) for n in indices}
         safe = crit.label.replace("=", "_")
-        plot_path = plot_fragility(result, data, plot_dir / f"fragility_{safe}.png")
+        target = plot_dir / f"fragility_{safe}.png"
+        try:
+            plot_path = plot_fragility(result, data, target)
+        except OSError as err:
+            raise InputError(target, f"cannot write the figure: {err.strerror or err}") from None
     if as_json:
         emit_json(_fragility_json(result, results, plot_path))
         return
@@ -242,7 +258,7 @@ def _fragility_table(result, plot_path) -> None:
         console.print(f"figure: {plot_path}")
 
 
-@click.command()
+@click.command(short_help="Needless closures and missed failures of closure rules.")
 @click.argument("results", type=click.Path(path_type=Path))
 @_criterion_options
 @click.option(
@@ -298,7 +314,7 @@ def closure(
 
     For each rule: closed events without failure (needless) and failures left open (missed),
     per case and per event (one applied ground motion), also per 100 events; ROC curves of each
-    index; and the highest threshold per index that leaves at most a fraction TARGET of
+    index; and the highest threshold per index that leaves less than a fraction TARGET of
     failures open, with its cost in needless closures.
 
     \b
@@ -313,9 +329,8 @@ def closure(
     crit = _parse(criterion_text, window, reaction_time_s, lane_width_m)
     rules = [clo.parse_rule(r) for r in rule_texts]
     if not 0 < target < 1:
-        from quakedrive.errors import ParameterError
-
-        raise ParameterError("target", f"must be in (0, 1), got {target}")
+        raise ParameterError("--target", f"must be in (0, 1), got {target}")
+    check_figure_path(plot_file, "--plot")
     indices = parse_indices(im_text) if im_text else list(dict.fromkeys(r.index for r in rules))
     needed = set(indices) | {r.index for r in rules}
     cols = criteria.required_columns(crit) + [INDICES[n][0] for n in needed]
@@ -324,8 +339,11 @@ def closure(
     if plot_file is not None:
         from quakedrive.plots.decisions import plot_roc
 
-        plot_file.parent.mkdir(parents=True, exist_ok=True)
-        plot_roc(result, plot_file)
+        make_dir(plot_file.parent, "--plot")
+        try:
+            plot_roc(result, plot_file)
+        except OSError as err:
+            raise InputError(plot_file, f"cannot write the figure: {err.strerror or err}") from None
     if as_json:
         emit_json(_closure_json(result, results, target, per, plot_file))
         return
@@ -343,7 +361,7 @@ def _closure_json(result, source, target, per, plot_file) -> dict:
         "n_failed_runs": result.n_failed_runs,
         "target_missed_fraction": target,
         "per": per,
-        "rules": [r.as_dict() for r in result.rules],
+        "rules": [r.as_dict() | {"unit": INDICES[r.index][1]} for r in result.rules],
         "thresholds": {n: t.as_dict() | {"unit": INDICES[n][1]} for n, t in result.targets.items()},
         "roc": {
             n: {
@@ -368,8 +386,8 @@ def _closure_table(result, target, per, plot_file) -> None:
         title=f"Closure rules: {result.criterion['label']} "
         f"({result.n_events} events, {result.n_cases} cases)"
     )
+    table.add_column("rule", no_wrap=True)
     for col in (
-        "rule",
         "closed ev.",
         "needless",
         "missed",

@@ -7,17 +7,24 @@ import click
 from quakedrive.cli.common import emit_json, json_option
 from quakedrive.errors import ParameterError
 
+#: Smallest --duration-scale: the shortest synthetic motion lasts 30 s, and below 1.5 s the
+#: 0.2-10 Hz band-pass and the synthetic envelope fit fail (0.001 crashed in scipy's filtfilt).
+MIN_DURATION_SCALE = 0.05
+
 
 def _numbers(name: str, text: str | None) -> tuple[float, ...] | None:
     if text is None:
         return None
     try:
-        return tuple(float(t) for t in text.split(",") if t.strip())
+        values = tuple(float(t) for t in text.split(",") if t.strip())
     except ValueError:
         raise ParameterError(name, f"expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise ParameterError(name, f"expected comma-separated numbers, got {text!r}")
+    return values
 
 
-@click.command("paper")
+@click.command("paper", short_help="Reproduce the paper's study (Figs. 4, 9-17) and its claims.")
 @click.option(
     "--records",
     "manifest",
@@ -45,7 +52,9 @@ def _numbers(name: str, text: str | None) -> tuple[float, ...] | None:
     help="Running speeds [km/h], comma-separated; the first is the reference speed.",
 )
 @click.option("--vehicle", default="compact", show_default=True, help="Vehicle preset or TOML.")
-@click.option("--seed", type=int, default=None, help="Seed of the synthetic suite.")
+@click.option(
+    "--seed", type=click.IntRange(min=0), default=None, help="Seed of the synthetic suite."
+)
 @click.option(
     "--duration-scale",
     type=float,
@@ -75,6 +84,12 @@ def paper(
 
     levels = _numbers("--pga-levels", pga_levels) or DEFAULT_PGA_LEVELS
     sp = _numbers("--speeds", speeds)
+    if duration_scale < MIN_DURATION_SCALE:  # NaN and <= 0 are run_paper's to reject
+        raise ParameterError(
+            "--duration-scale",
+            f"must be >= {MIN_DURATION_SCALE} (the synthetic motions would last under 1.5 s), "
+            f"got {duration_scale}",
+        )
     summary = run_paper(
         manifest,
         out_dir,

@@ -6,8 +6,19 @@ import math
 
 import click
 
-from quakedrive.cli.common import emit_json, json_option, read_record, record_options
+from quakedrive.cli.common import (
+    check_figure_path,
+    emit_json,
+    json_option,
+    read_record,
+    record_options,
+)
 from quakedrive.errors import ParameterError
+
+#: Shortest period accepted, as a fraction of the record's dt: the oscillator is sub-stepped to
+#: T/20, so T = dt/50 already costs 1000 sub-steps per sample (and lies 25 times above Nyquist,
+#: where SA equals PGA); T = 1e-9 s would take hours.
+MIN_PERIOD_PER_DT = 1.0 / 50.0
 
 
 def parse_periods(text: str | None):
@@ -100,7 +111,15 @@ def spectrum(files, component, damping, periods, plot_path, as_json, **reader_op
 
     _check_damping(damping)
     grid = parse_periods(periods)
+    check_figure_path(plot_path, "--plot")
     gm = read_record(files, **reader_opts)
+    t_min = gm.dt * MIN_PERIOD_PER_DT
+    if grid.min() < t_min:
+        raise ParameterError(
+            "--periods",
+            f"shortest period {grid.min():g} s is below dt/50 = {t_min:g} s of this record "
+            f"(dt {gm.dt:g} s): far above Nyquist, and too many sub-steps",
+        )
     if component is None:
         hor = gm.horizontals()
         component = hor[0] if hor else gm.names[0]

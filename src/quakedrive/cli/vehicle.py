@@ -10,10 +10,22 @@ from pathlib import Path
 import click
 import numpy as np
 
-from quakedrive.cli.common import emit_json, json_option, read_record, record_options
+from quakedrive.cli.common import (
+    check_figure_path,
+    emit_json,
+    json_option,
+    make_dir,
+    read_record,
+    record_options,
+)
 from quakedrive.errors import InputError, ParameterError
 
 DEFAULT_FREQS = "0.1,0.2,0.3,0.5,0.7,1,1.5,2,3,5"
+#: Frequency range [Hz] of ``harmonic``: each run lasts >= 10 s + 5 s and >= 100 samples per
+#: cycle, so far outside it the input array grows without bound (1e-6 Hz: ~5e8 samples).
+HARMONIC_FREQ_RANGE_HZ = (1e-3, 100.0)
+#: Most points of ``transfer --n`` (a plotted curve needs a few hundred).
+MAX_TRANSFER_POINTS = 100_000
 
 
 def _vehicle(spec: str):
@@ -60,6 +72,9 @@ def _parse_freqs(text: str) -> np.ndarray:
             raise ParameterError("--freq", f"{s!r} is not a number [Hz]") from None
         if not (math.isfinite(f) and f > 0):
             raise ParameterError("--freq", f"frequencies must be finite and > 0 Hz, got {s}")
+        lo, hi = HARMONIC_FREQ_RANGE_HZ
+        if not lo <= f <= hi:
+            raise ParameterError("--freq", f"frequencies must be in [{lo:g}, {hi:g}] Hz, got {s}")
         out.append(f)
     return np.array(out)
 
@@ -72,7 +87,7 @@ def _save(fig, path: Path) -> None:
 
 
 # ------------------------------------------------------------------------------------------
-@click.command()
+@click.command(short_help="Vertical transfer function of the quarter car (Eq. 7, Fig. 4).")
 @click.option("--vehicle", default="compact", show_default=True, help="Preset name or TOML file.")
 @click.option("--fmin", type=float, default=0.1, show_default=True, help="Lowest frequency [Hz].")
 @click.option("--fmax", type=float, default=20.0, show_default=True, help="Highest frequency [Hz].")
@@ -101,6 +116,9 @@ def transfer(vehicle, fmin, fmax, n_freq, plot, as_json):
         raise ParameterError("--fmax", f"must be > --fmin ({fmin} Hz), got {fmax}")
     if n_freq < 2:
         raise ParameterError("--n", f"need at least 2 points, got {n_freq}")
+    if n_freq > MAX_TRANSFER_POINTS:
+        raise ParameterError("--n", f"at most {MAX_TRANSFER_POINTS} points, got {n_freq}")
+    check_figure_path(plot, "--plot")
     car = _vehicle(vehicle)
     f = np.geomspace(fmin, fmax, n_freq)
     h = vertical_transfer(car, f)
@@ -163,6 +181,7 @@ def harmonic(freqs, amplitude, speed, vehicle, plot, as_json):
     f = _parse_freqs(freqs)
     _positive("--amplitude", amplitude)
     _positive("--speed", speed)
+    check_figure_path(plot, "--plot")
     car = _vehicle(vehicle)
     with _progress() as prog:
         task = prog.add_task("harmonic runs", total=f.size)
@@ -238,7 +257,7 @@ def _parse_band(text: str | None):
     return (lo, hi)
 
 
-@click.command()
+@click.command(short_help="One run of the vehicle model on a record (Fig. 12).")
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
 @record_options
 @click.option("--pga", type=float, default=None, help="Target transverse PGA [cm/s2].")
@@ -285,9 +304,12 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, as_jso
         _positive("--pga", pga)
     _positive("--speed", speed)
     bandpass = _parse_band(band)
+    check_figure_path(plot, "--plot")
     for path in files:
-        if not path.is_file():
-            raise InputError(path, "file not found")
+        if path.is_dir():
+            raise InputError(path, "is a directory, expected a record file")
+        if not path.exists():
+            raise InputError(path, "no such file")
     car = _vehicle(vehicle)
     gm = read_record([str(p) for p in files], **reader)
     kwargs = {"pga": pga, "band": bandpass}
@@ -302,10 +324,7 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, as_jso
     label = f"{motion.name or files[0].name}: PGA {motion.pga_transverse_cm_s2:.0f} cm/s2"
     written = []
     if out is not None:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise InputError(out, f"cannot create the output folder: {err.strerror}") from None
+        make_dir(out, "--out")
         frame = res.to_frame()
         frame.to_csv(out / "history.csv", index=False)
         frame.to_parquet(out / "history.parquet", index=False)
@@ -322,7 +341,14 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, as_jso
             _save(fig, path)
             written.append(path)
     if as_json:
-        emit_json({**summary, "files": [str(p) for p in files], "written": written})
+        emit_json(
+            {
+                **summary,
+                "record_scale_factor": motion.scale,
+                "files": [str(p) for p in files],
+                "written": written,
+            }
+        )
         return
     from rich.table import Table
 
