@@ -204,3 +204,26 @@ def test_harmonic_response_rejects_bad_input():
         harmonic_response("compact", -100.0, [0.5])
     with pytest.raises(ParameterError, match="amplitude"):
         harmonic_response("compact", 100.0, [0.5], amplitude_cm_s2=0.0)
+
+
+@pytest.mark.parametrize("freq", [1e-6, 0.000999, 100.01, 1e6, 0.0, float("nan")])
+def test_harmonic_frequency_outside_0_001_to_100_hz_is_refused(freq):
+    """QA: 1e-6 Hz asked for ~5e8 samples (>= 10 s + 5 s of >= 100 samples per cycle)."""
+    from quakedrive.analysis import harmonic_input, harmonic_response
+
+    with pytest.raises(ParameterError, match="freq_hz"):
+        harmonic_input(freq)
+    with pytest.raises(ParameterError, match="freqs_hz"):
+        harmonic_response("compact", 100.0, [1.0, freq])
+
+
+def test_harmonic_input_at_the_frequency_limits():
+    from quakedrive.analysis import harmonic_input
+
+    for f in (1e-3, 100.0):
+        dt, acc, n_fit = harmonic_input(f)
+        period = 1.0 / f
+        # an integer number of samples per cycle, >= 100, dt <= 0.01 s
+        n_per = round(period / dt)
+        assert abs(n_per * dt - period) < 1e-9 * period and n_per >= 100 and dt <= 0.01
+        assert acc.size < 2_000_000 and 0 < n_fit < acc.size

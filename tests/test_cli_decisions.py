@@ -237,3 +237,23 @@ def test_degenerate_outcomes_give_statuses_not_nan(table, capsys, tmp_path):
     doc = run_json(capsys, ["closure", str(out), "--criterion", "yaw-rate=100", "--json"])
     assert all(t["status"] == "no-failures" for t in doc["thresholds"].values())
     assert doc["rules"][0]["events"]["missed_fraction"] is None
+
+
+@pytest.mark.parametrize("command", ["fragility", "closure"])
+def test_stray_file_in_the_sweep_folder_is_ignored(table, capsys, command):
+    """QA: any other file in the folder made both commands fail with ArrowInvalid."""
+    out, df = table
+    (out / "README.txt").write_text("results of my sweep\n")
+    argv = [command, str(out), "--criterion", "yaw-rate=0.02", "--json"]
+    if command == "fragility":
+        argv += ["--bootstrap", "0"]
+    data = run_json(capsys, argv)
+    # every case of the table was read, none from the stray file
+    assert data["n_cases"] == len(df)
+
+
+def test_load_transfer_above_one_exits_3(table, capsys):
+    out, _ = table
+    rc = main(["fragility", str(out), "--criterion", "load-transfer=2"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 3 and len(err) == 1 and "load-transfer" in err[0] and "(0, 1]" in err[0]

@@ -183,3 +183,27 @@ def test_scheduler_address(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 3 and len(err) == 1 and "cannot reach the Dask scheduler" in err[0]
     assert not (tmp_path / "o2").exists()  # nothing written before the cluster is there
+
+
+def test_refuses_a_non_empty_folder_that_is_not_a_sweep(tmp_path, capsys):
+    """QA: sweep wrote its parts into any folder; fragility then choked on the other files."""
+    spec = write_spec(tmp_path, n_records=1)
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("do not touch\n")
+    for extra in ([], ["--resume"]):
+        rc = main(["sweep", str(spec), "--out", str(out), "--no-progress", *extra])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 3 and len(err) == 1, err
+        assert str(out) in err[0] and "not a quakedrive sweep" in err[0]
+    assert sorted(p.name for p in out.iterdir()) == ["thesis.tex"]  # nothing written
+
+
+def test_an_existing_empty_folder_is_accepted(tmp_path, capsys):
+    spec = write_spec(tmp_path, n_records=1, speeds=(100.0,))
+    out = tmp_path / "empty"
+    out.mkdir()
+    rc = main(["sweep", str(spec), "--out", str(out), "--no-progress", "--json"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert (out / "_manifest.json").is_file() and len(store.part_files(out)) >= 1

@@ -216,3 +216,66 @@ def test_read_results_directory(tmp_path):
     (tmp_path / "junk.parquet").write_text("not parquet")
     with pytest.raises(InputError, match="Parquet"):
         read_results(tmp_path / "junk.parquet")
+
+
+# ------------------------------------------------------------------- QA fixes (value ranges)
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("load-transfer=2", "(0, 1]"),  # |LTR| = |W_l - W_r| / (W_l + W_r) <= 1 (Eq. (15))
+        ("load-transfer=1.0001", "(0, 1]"),
+        ("load-transfer=0", "> 0"),
+        ("lane-departure=1.75", "lane"),  # >= half the 3.5 m lane: no vehicle has that margin
+        ("lane-departure=3.5", "lane"),
+        ("lane-departure=-0.1", "> 0"),
+        ("yaw-rate=inf", "> 0"),
+        ("abs-acc=nan", "> 0"),
+        ("lateral-velocity=-1", "> 0"),
+    ],
+)
+def test_parse_rejects_values_out_of_range(text, words):
+    with pytest.raises(ParameterError, match="criterion") as err:
+        parse_criterion(text)
+    assert text.partition("=")[0] in str(err.value) and words in str(err.value)
+
+
+def test_value_ranges_at_their_limits_are_accepted():
+    assert parse_criterion("load-transfer=1").threshold == 1.0
+    assert parse_criterion("load-transfer=1e-3").threshold == 1e-3
+    # a wider lane admits a wider margin: the limit follows lane_width_m
+    assert parse_criterion("lane-departure=1.74").threshold == 1.74
+    assert parse_criterion("lane-departure=2.0", lane_width_m=4.5).threshold == 2.0
+    with pytest.raises(ParameterError, match="lane-departure"):
+        parse_criterion("lane-departure=2.0", lane_width_m=3.5)
+    # the dataclass checks too: evaluate() accepts a Criterion built directly
+    with pytest.raises(ParameterError, match="load-transfer"):
+        criteria.Criterion("load-transfer", 2.0)
+
+
+def test_read_results_reads_only_the_sweep_parts(tmp_path):
+    """A stray file next to the parts is ignored (was: 'not a readable Parquet table')."""
+    out = tmp_path / "sweep"
+    out.mkdir()
+    df = rows(max_lateral_displacement_m=[0.1, 0.2, 0.3])
+    df.iloc[:2].to_parquet(out / "part-0.parquet")
+    df.iloc[2:].to_parquet(out / "part-1.parquet")
+    (out / "notes.txt").write_text("my notes\n")
+    (out / "_manifest.json").write_text("{}\n")
+    (out / "spec.toml").write_text('records = "x"\n')
+    back = read_results(out, ["max_lateral_displacement_m"])
+    assert sorted(back["max_lateral_displacement_m"]) == [0.1, 0.2, 0.3]
+
+
+def test_read_results_names_a_folder_that_is_not_a_sweep(tmp_path):
+    folder = tmp_path / "docs"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("hello\n")
+    with pytest.raises(InputError, match="not a quakedrive sweep") as err:
+        read_results(folder)
+    assert str(folder) in str(err.value)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(InputError, match="not a quakedrive sweep"):
+        read_results(empty)

@@ -260,3 +260,33 @@ def test_record_measures_keys_and_missing_components():
     assert m["si_cm_s"] >= max(m["components"][c]["si_cm_s"] for c in ("NS", "EW")) * (1 - 1e-3)
     m2 = record_measures(GroundMotion.from_arrays(0.01, NS=a[0], EW=a[1]))
     assert m2["jma"] is None and "three components" in m2["jma_reason"]
+
+
+def test_all_zero_record_is_valid_data():
+    """QA: ``info`` on an all-zero record failed with "the record is identically zero"."""
+    z = np.zeros(1000)
+    m = record_measures(GroundMotion.from_arrays(0.01, NS=z, EW=z, UD=z))
+    for c in ("NS", "EW", "UD"):
+        comp = m["components"][c]
+        for key in ("pga_cm_s2", "pgv_cm_s", "pgd_cm", "si_cm_s", "arias_m_s", "cav_cm_s"):
+            assert comp[key] == 0.0, (c, key)
+        assert comp["d5_95_s"] is None
+    assert m["jma"] is None and "zero" in m["jma_reason"]
+    assert m["si_cm_s"] == 0.0
+
+
+def test_info_on_an_all_zero_record_json_has_no_nan(tmp_path, capsys):
+    import json
+
+    from quakedrive.cli import main
+
+    f = tmp_path / "zero.txt"
+    np.savetxt(f, np.zeros((500, 3)), fmt="%.1f")
+    argv = ["info", str(f), "--format", "text", "--columns", "NS,EW,UD", "--units", "cm/s2"]
+    rc = main([*argv, "--dt", "0.01", "--json"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert "NaN" not in cap.out and "Infinity" not in cap.out
+    doc = json.loads(cap.out)
+    assert doc["jma"] is None and "zero" in doc["jma_reason"]
+    assert doc["components"]["NS"]["pga_cm_s2"] == 0.0

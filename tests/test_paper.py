@@ -286,3 +286,23 @@ def test_real_records_sct_largest_yaw_rate_per_pga(real_summary):
     assert max(per_pga, key=per_pga.get) == "SCT Mexico 1985", per_pga
     by = {c["id"]: c for c in summary["claims"]}
     assert by["fig14_sct_largest_yaw_rate"]["holds"] is True
+
+
+def test_cli_errors_name_the_options_not_the_python_parameters(tmp_path, capsys):
+    """QA: the CLI said 'out_dir', 'pga_levels', 'speeds' for --out, --pga-levels, --speeds."""
+    from quakedrive.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    cases = [
+        (["--pga-levels", "100,-5"], "'--pga-levels'", "pga_levels"),
+        (["--pga-levels", "100,100"], "'--pga-levels'", "pga_levels"),
+        (["--speeds", "0"], "'--speeds'", "'speeds'"),
+        (["--out", str(blocker / "sub")], "'--out'", "out_dir"),
+    ]
+    for extra, want, unwanted in cases:
+        argv = ["paper", "--out", str(tmp_path / "o"), "--no-progress", *extra]
+        rc = main(argv)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 3 and len(err) == 1, (extra, err)
+        assert want in err[0] and unwanted not in err[0], err[0]

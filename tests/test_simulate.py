@@ -391,3 +391,32 @@ def test_paper_qualitative_results_on_real_records(records_dir):
     late = res.t > res.summary()["t_strong_motion_end_s"] + 30
     slope = np.polyfit(res.t[late], res.Y[late], 1)[0]
     assert slope == pytest.approx(V0 * math.sin(res.psi[-1]), rel=0.05)
+
+
+@pytest.mark.parametrize("speed", [1e6, 400.0001, float("inf"), float("nan"), 0.0, -10.0])
+def test_speed_out_of_range_is_refused(speed):
+    """QA: --speed 1e6 was accepted.  0 < V0 <= 400 km/h, finite (docs/model.md)."""
+    motion = synthetic_motion(n=200)
+    with pytest.raises(ParameterError, match="speed_kmh"):
+        simulate(motion, speed_kmh=speed)
+    with pytest.raises(ParameterError, match="speed_kmh"):
+        simulate_batch(motion, speeds_kmh=[100.0, speed])
+
+
+def test_speed_at_the_bound_is_accepted():
+    motion = synthetic_motion(n=200)
+    df = simulate_batch(motion, speeds_kmh=[400.0])
+    assert df["speed_kmh"].tolist() == [400.0]
+
+
+def test_cli_run_speed_out_of_range_exits_3(tmp_path, capsys):
+    from quakedrive.cli import main
+
+    rng = np.random.default_rng(0)
+    f = tmp_path / "rec.txt"
+    np.savetxt(f, 50 * rng.standard_normal((300, 3)), fmt="%.4f")
+    argv = ["run", str(f), "--format", "text", "--columns", "NS,EW,UD", "--units", "cm/s2"]
+    argv += ["--dt", "0.01", "--pga", "300", "--speed", "1e6", "--transverse", "NS"]
+    rc = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 3 and len(err) == 1 and "speed" in err[0], err

@@ -221,3 +221,14 @@ def test_paper_fig11_qualitative(records_dir):
     assert np.all(sa["sct"][1:] > 2.0 * others[1:])  # T >= 1.5 s (f <= 0.67 Hz)
     assert np.all(sa["kobe"][:3] > 1.5 * sa["tottori"][:3])  # f = 0.5-1 Hz
     assert np.all(sa["elcentro"][:3] > 1.5 * sa["tottori"][:3])
+
+
+def test_period_below_dt_over_50_is_refused():
+    """QA: a period of 1e-9 s exhausted time (n_sub = dt * 20 / T sub-steps per sample)."""
+    acc, dt = _random_record()
+    for bad in (1e-9, dt / 50 * 0.999):
+        with pytest.raises(ParameterError, match="dt/50"):
+            response_spectrum(acc, dt, [bad, 1.0])
+    s = response_spectrum(acc, dt, [dt / 50, 1.0])  # the limit itself is accepted
+    # far above Nyquist the oscillator is rigid: SA = PGA (within the sub-step interpolation)
+    assert s.sa_cm_s2[0] == pytest.approx(np.abs(acc).max(), rel=1e-3)

@@ -655,3 +655,17 @@ def test_real_knet_station_by_glob(tmp_path, client, records_dir):
     assert row.status == "ok", row.message
     assert row.station == "SMN002" and row.azimuth_deg == 0.0
     assert row.pga_transverse_cm_s2 == pytest.approx(300.0, rel=1e-12)
+
+
+def test_check_out_refuses_a_foreign_non_empty_folder(tmp_path):
+    from quakedrive.errors import InputError
+    from quakedrive.sweep.orchestrate import _check_out
+
+    out = tmp_path / "foreign"
+    out.mkdir()
+    assert _check_out(None, out, resume=False) is True  # empty: a fresh sweep may start
+    (out / "data.csv").write_text("1,2\n")
+    for resume in (False, True):
+        with pytest.raises(InputError, match="not a quakedrive sweep") as err:
+            _check_out(None, out, resume=resume)
+        assert str(out) in str(err.value)

@@ -26,6 +26,25 @@ import pandas as pd
 from quakedrive.errors import ParameterError
 from quakedrive.reference import cornering_stiffness, reference_parameters, static_loads
 
+#: Frequencies [Hz] accepted by :func:`harmonic_input` / :func:`harmonic_response`: each run
+#: lasts 2 ramp cycles + >= 3 cycles and 10 s settling + >= 2 cycles and 5 s fit, with >= 100
+#: samples per cycle and dt <= 0.01 s: 7 cycles of 1e5 samples = 7e5 samples at 1e-3 Hz,
+#: 1502 cycles of 100 = 1.5e5 at 100 Hz, but 7e8 at 1e-6 Hz.  The CLI uses the same range.
+HARMONIC_FREQ_RANGE_HZ = (1e-3, 100.0)
+
+
+def _harmonic_freq(freq_hz, name: str) -> float:
+    lo, hi = HARMONIC_FREQ_RANGE_HZ
+    try:
+        f = float(freq_hz)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"expected a number [Hz], got {freq_hz!r}") from None
+    if not (math.isfinite(f) and lo <= f <= hi):
+        raise ParameterError(
+            name, f"harmonic frequencies must be in [{lo:g}, {hi:g}] Hz, got {f:g}"
+        )
+    return f
+
 
 def _freqs(freqs_hz, name: str = "freqs_hz") -> np.ndarray:
     try:
@@ -248,7 +267,24 @@ def harmonic_input(
         The input [cm/s2].
     n_fit : int
         Number of final samples spanning the whole fit cycles (the fit window).
+
+    Raises
+    ------
+    ParameterError
+        ``freq_hz`` outside :data:`HARMONIC_FREQ_RANGE_HZ` (1e-3 to 100 Hz) or not finite, or
+        a length parameter outside its range (they bound the input's size).
     """
+    freq_hz = _harmonic_freq(freq_hz, "freq_hz")
+    if not (samples_per_cycle >= 1 and samples_per_cycle <= 10_000):
+        raise ParameterError("samples_per_cycle", f"must be in [1, 10000], got {samples_per_cycle}")
+    if not (math.isfinite(max_dt) and max_dt > 0):
+        raise ParameterError("max_dt", f"must be > 0 s, got {max_dt}")
+    if not (math.isfinite(settle_s) and 0 <= settle_s <= 600):
+        raise ParameterError("settle_s", f"must be in [0, 600] s, got {settle_s}")
+    if not (math.isfinite(ramp_cycles) and 0 <= ramp_cycles <= 100):
+        raise ParameterError("ramp_cycles", f"must be in [0, 100], got {ramp_cycles}")
+    if fit_cycles is not None and not (1 <= fit_cycles <= 10_000):
+        raise ParameterError("fit_cycles", f"must be in [1, 10000], got {fit_cycles}")
     period = 1.0 / freq_hz
     n_per = int(math.ceil(period / max_dt))
     n_per = max(n_per, samples_per_cycle)
@@ -329,6 +365,8 @@ def harmonic_response(
     from quakedrive.simulate import simulate
 
     f = _freqs(freqs_hz)
+    for fk in f:
+        _harmonic_freq(fk, "freqs_hz")
     speed = _speed(speed_kmh)
     try:
         amp = float(amplitude_cm_s2)

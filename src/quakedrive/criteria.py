@@ -20,6 +20,11 @@ name                       fails when                                           
 ``abs-acc=A``              max abs a_TR (Eq. (21)) >= A [m/s2]
 =========================  =======================================================  ===========
 
+Every value must be finite and > 0; ``load-transfer`` at most 1 (|LTR| <= 1 while both wheel
+loads are >= 0, Eq. (15)); the ``lane-departure`` margin below half the lane width (the margin of
+a vehicle of width w is (lane width - w) / 2).  :func:`check_threshold` enforces this for
+:func:`parse_criterion` and for a :class:`Criterion` built directly.
+
 A case whose run ended in a spin-out (``status == "spin-out"``) fails every criterion: the vehicle
 has lost control and its maxima are only those up to the end of the run.  Cases whose run failed
 (``status == "failed"``) have no usable values: :func:`usable_cases` removes them (and says how
@@ -99,6 +104,9 @@ class Criterion:
     reaction_time_s: float = REACTION_TIME_S
     lane_width_m: float = LANE_WIDTH_M
 
+    def __post_init__(self) -> None:
+        check_threshold(self.name, self.threshold, self.lane_width_m)
+
     @property
     def label(self) -> str:
         """The criterion as the user spells it, e.g. ``"yaw-rate=0.1"``."""
@@ -134,6 +142,52 @@ class Criterion:
                 lane_width_m=self.lane_width_m,
             )
         return out
+
+
+def check_threshold(name: str, threshold: float | None, lane_width_m: float = LANE_WIDTH_M) -> None:
+    """Check a criterion's limit against the range its response can take.
+
+    * every limit: finite and > 0 (``lift-off`` compares with 0 N itself);
+    * ``load-transfer``: in (0, 1], since |LTR| = |W_l - W_r| / (W_l + W_r) <= 1 while both
+      wheel loads are >= 0 (Eq. (15)), so a limit above 1 could never be reached;
+    * ``lane-departure``: margin M < ``lane_width_m`` / 2, since the margin of a vehicle of
+      width w centred in its lane is (lane width - w) / 2.
+
+    Raises
+    ------
+    ParameterError
+        Named ``criterion``, the message naming the criterion.
+    """
+    if name not in CRITERIA:
+        raise ParameterError(
+            "criterion", f"unknown criterion {name!r}; expected one of {', '.join(CRITERIA)}"
+        )
+    unit = CRITERIA[name][1]
+    if threshold is None:
+        if name != "lane-departure":
+            raise ParameterError("criterion", f"{name!r} needs a value: {name}=X [{unit}]")
+        return
+    if name == "lift-off":
+        if threshold != 0.0:
+            raise ParameterError("criterion", f"lift-off: the limit is 0 N, got {threshold}")
+        return
+    try:
+        value = float(threshold)
+    except (TypeError, ValueError):
+        raise ParameterError("criterion", f"{name}: value {threshold!r} is not a number") from None
+    if not math.isfinite(value) or value <= 0:
+        raise ParameterError("criterion", f"{name}: value must be > 0 [{unit}], got {threshold}")
+    if name == "load-transfer" and value > 1.0:
+        raise ParameterError(
+            "criterion",
+            f"load-transfer: value must be in (0, 1] (|LTR| <= 1 by Eq. (15)), got {threshold}",
+        )
+    if name == "lane-departure" and math.isfinite(lane_width_m) and value >= lane_width_m / 2:
+        raise ParameterError(
+            "criterion",
+            f"lane-departure: margin must be below half the lane width ({lane_width_m:g} m / 2 "
+            f"= {lane_width_m / 2:g} m; margin = (lane - vehicle width) / 2), got {threshold} m",
+        )
 
 
 def parse_criterion(
@@ -180,8 +234,6 @@ def parse_criterion(
             raise ParameterError(
                 "criterion", f"{name}: value {value!r} is not a number [{unit}]"
             ) from None
-        if not math.isfinite(threshold) or threshold <= 0:
-            raise ParameterError("criterion", f"{name}: value must be > 0 [{unit}], got {value}")
     elif needs_value:
         raise ParameterError("criterion", f"{name!r} needs a value: {name}=X [{unit}]")
     if window not in WINDOWS:
@@ -190,6 +242,7 @@ def parse_criterion(
         raise ParameterError("reaction_time_s", f"must be >= 0 [s], got {reaction_time_s}")
     if not math.isfinite(lane_width_m) or lane_width_m <= 0:
         raise ParameterError("lane_width_m", f"must be > 0 [m], got {lane_width_m}")
+    check_threshold(name, threshold, lane_width_m)
     return Criterion(name, threshold, window, float(reaction_time_s), float(lane_width_m))
 
 
@@ -251,28 +304,57 @@ def check_columns(df: pd.DataFrame, columns: Iterable[str], source: str | Path |
             raise InputError(source, "missing column of the sweep results table", key=col)
 
 
+def _sweep_parts(path: Path) -> list[Path]:
+    """The result parts (``part-*.parquet``) of a sweep folder; InputError if it has none."""
+    from quakedrive.sweep.store import PART_PREFIX, part_files
+
+    parts = part_files(path)
+    if not parts:
+        found = sorted(p.name for p in path.iterdir())[:3]
+        what = f"it holds {', '.join(found)}{', ...' if len(found) == 3 else ''}" if found else ""
+        raise InputError(
+            path,
+            f"not a quakedrive sweep folder: no Parquet result parts ({PART_PREFIX}*.parquet)"
+            + (f" ({what})" if what else " (the folder is empty)"),
+        )
+    return parts
+
+
 def read_results(path: str | Path, columns: Sequence[str] = ()) -> pd.DataFrame:
-    """Read a sweep results table (Parquet file or dataset directory) and check its columns.
+    """Read a sweep results table (sweep folder or one Parquet file) and check its columns.
+
+    A folder is read as a sweep: only its result parts ``part-*.parquet`` (other files in it,
+    ``_manifest.json``, the spec copy, a user's notes, are ignored).  Cases stored twice (a
+    resumed sweep) are kept once, by ``case_id``.
 
     Parameters
     ----------
     path : str or Path
-        The Parquet dataset directory (or one file) written by ``quakedrive sweep``.
+        The output folder of ``quakedrive sweep`` (or one Parquet file).
     columns : sequence of str
         Columns that must be present.
 
     Raises
     ------
     InputError
-        The path does not exist, is not Parquet, is empty, or lacks a column.
+        The path does not exist, is a folder without result parts (not a sweep), is not
+        Parquet, is empty, or lacks a column.
     """
+    import pyarrow.parquet as pq
+
     path = Path(path)
     if not path.exists():
         raise InputError(path, "no such file or directory (expected a sweep results table)")
-    try:
-        df = pd.read_parquet(path)
-    except Exception as err:  # noqa: BLE001 - any reader failure is a bad input file
-        raise InputError(path, f"not a readable Parquet table ({type(err).__name__})") from None
+    files = _sweep_parts(path) if path.is_dir() else [path]
+    frames = []
+    for f in files:
+        try:
+            frames.append(pq.read_table(f).to_pandas())
+        except Exception as err:  # noqa: BLE001 - any reader failure is a bad input file
+            raise InputError(f, f"not a readable Parquet table ({type(err).__name__})") from None
+    df = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
+    if "case_id" in df.columns:
+        df = df.drop_duplicates("case_id", keep="first")
     if len(df) == 0:
         raise InputError(path, "the results table has no rows")
     check_columns(df, columns, path)

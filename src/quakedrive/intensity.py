@@ -397,7 +397,8 @@ def record_measures(gm: GroundMotion) -> dict:
     dict
         ``{"components": {name: {"pga_cm_s2", "pgv_cm_s", "pgd_cm", "si_cm_s", "arias_m_s",
         "cav_cm_s", "d5_95_s", "t5_s", "t95_s"}}, "jma": {"intensity", "reported", "class",
-        "a0_cm_s2"} or None, "jma_reason": None or why not, "si_cm_s": largest SI over
+        "a0_cm_s2"} or None, "jma_reason": None or why not (fewer than three components, a
+        record identically zero or shorter than 0.3 s), "si_cm_s": largest SI over
         horizontal azimuths (or the single horizontal's SI, or None), "si_azimuth_deg"}``.
         The record is used as given (no baseline correction).
     """
@@ -405,8 +406,14 @@ def record_measures(gm: GroundMotion) -> dict:
     out: dict = {"components": {n: component_measures(c.acc, dt) for n, c in gm.components.items()}}
     hor = gm.horizontals()
     if len(hor) >= 2 and "UD" in gm:
-        out["jma"] = jma_intensity(gm[hor[0]], gm[hor[1]], gm["UD"], dt).to_dict()
-        out["jma_reason"] = None
+        try:
+            out["jma"] = jma_intensity(gm[hor[0]], gm[hor[1]], gm["UD"], dt).to_dict()
+            out["jma_reason"] = None
+        except ParameterError as err:
+            # valid data without an intensity: an all-zero record (a0 = 0, log10 undefined in
+            # J3) or one shorter than the 0.3 s of J2
+            out["jma"] = None
+            out["jma_reason"] = err.message
     else:
         out["jma"] = None
         out["jma_reason"] = (

@@ -380,6 +380,12 @@ def _options(vehicle, opts: dict) -> tuple[Vehicle, float, float, int, float]:
     return veh, dt_sim, tol, int(maxit), env_dt
 
 
+#: Highest initial speed V0 accepted [km/h]: above any road vehicle's speed on a public road
+#: (Japanese expressways are designed for <= 120 km/h); a guard against typos such as 1e6
+#: (a run of 1e6 km/h is meaningless), not a limit of Eqs. (1)-(2), see docs/model.md.
+MAX_SPEED_KMH = 400.0
+
+
 def _speeds(speeds_kmh) -> np.ndarray:
     s = np.atleast_1d(np.asarray(speeds_kmh, dtype=object))
     out = np.array([_finite_number("speed_kmh", v) for v in s], dtype=float)
@@ -387,6 +393,10 @@ def _speeds(speeds_kmh) -> np.ndarray:
         raise ParameterError("speeds_kmh", "give at least one speed")
     if np.any(out <= 0):
         raise ParameterError("speed_kmh", f"must be > 0 km/h, got {out[out <= 0][0]}")
+    if np.any(out > MAX_SPEED_KMH):
+        raise ParameterError(
+            "speed_kmh", f"must be <= {MAX_SPEED_KMH:g} km/h, got {out[out > MAX_SPEED_KMH][0]:g}"
+        )
     return out
 
 

@@ -110,6 +110,24 @@ def check_periods(periods, name: str = "periods") -> np.ndarray:
     return p
 
 
+#: Shortest period accepted, as a fraction of the record's interval dt: the oscillator is
+#: sub-stepped to h <= T / points_per_period, so T = dt/50 already costs 50 * 20 = 1000
+#: sub-steps per sample; it lies 25 times above the Nyquist frequency, where SA = PGA.
+#: (T = 1e-9 s with dt = 0.01 s would take 2e8 sub-steps per sample.)  The CLI uses the same.
+MIN_PERIOD_PER_DT = 1.0 / 50.0
+
+
+def check_min_period(p: np.ndarray, dt: float, name: str = "periods") -> None:
+    """Refuse periods below ``dt`` * :data:`MIN_PERIOD_PER_DT` [s] (ParameterError)."""
+    t_min = float(dt) * MIN_PERIOD_PER_DT
+    if p.size and float(p.min()) < t_min:
+        raise ParameterError(
+            name,
+            f"shortest period {float(p.min()):g} s is below dt/50 = {t_min:g} s of this record "
+            f"(dt {float(dt):g} s): far above Nyquist, and too many sub-steps",
+        )
+
+
 def _check_damping(damping: float) -> float:
     z = float(damping)
     if not (math.isfinite(z) and 0.0 < z < 1.0):
@@ -437,6 +455,7 @@ def sdof_peaks(
     """
     a = _check_acc(acc, dt)
     p = check_periods(periods)
+    check_min_period(p, dt)
     z = _check_damping(damping)
     if int(points_per_period) < 0:
         raise ParameterError("points_per_period", "must be >= 0")
@@ -483,7 +502,8 @@ def response_spectrum(
     Raises
     ------
     ParameterError
-        For periods <= 0 or non-finite, damping outside (0, 1), or a non-finite record.
+        For periods <= 0, non-finite or shorter than dt/50 (:data:`MIN_PERIOD_PER_DT`),
+        damping outside (0, 1), or a non-finite record.
 
     Examples
     --------
@@ -599,6 +619,7 @@ def sv_rotated(
     if a1.size != a2.size:
         raise ParameterError("acc2", "the two horizontal components differ in length")
     p = check_periods(periods)
+    check_min_period(p, dt)
     z = _check_damping(damping)
     th = np.radians(np.atleast_1d(np.asarray(angles_deg, dtype=np.float64)))
     out = np.empty((p.size, th.size))

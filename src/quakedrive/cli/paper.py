@@ -10,6 +10,16 @@ from quakedrive.errors import ParameterError
 #: Smallest --duration-scale: the shortest synthetic motion lasts 30 s, and below 1.5 s the
 #: 0.2-10 Hz band-pass and the synthetic envelope fit fail (0.001 crashed in scipy's filtfilt).
 MIN_DURATION_SCALE = 0.05
+#: run_paper's parameter names -> the options a CLI user typed (for the one-line errors)
+OPTION_NAMES = {
+    "records": "--records",
+    "out_dir": "--out",
+    "pga_levels": "--pga-levels",
+    "speeds": "--speeds",
+    "vehicle": "--vehicle",
+    "seed": "--seed",
+    "duration_scale": "--duration-scale",
+}
 
 
 def _numbers(name: str, text: str | None) -> tuple[float, ...] | None:
@@ -90,16 +100,21 @@ def paper(
             f"must be >= {MIN_DURATION_SCALE} (the synthetic motions would last under 1.5 s), "
             f"got {duration_scale}",
         )
-    summary = run_paper(
-        manifest,
-        out_dir,
-        pga_levels=levels,
-        speeds=sp,
-        progress=not no_progress,
-        vehicle=vehicle,
-        seed=seed,
-        duration_scale=duration_scale,
-    )
+    try:
+        summary = run_paper(
+            manifest,
+            out_dir,
+            pga_levels=levels,
+            speeds=sp,
+            progress=not no_progress,
+            vehicle=vehicle,
+            seed=seed,
+            duration_scale=duration_scale,
+        )
+    except ParameterError as err:
+        if err.name not in OPTION_NAMES:
+            raise
+        raise ParameterError(OPTION_NAMES[err.name], err.message) from None
     if as_json:
         emit_json(summary)
         return

@@ -38,7 +38,8 @@ def _print_table(res) -> None:
     "out",
     required=True,
     type=click.Path(file_okay=False),
-    help="Output folder: a Parquet dataset, one row per case.",
+    help="Output folder (new or empty; an existing sweep with --resume): a Parquet dataset, "
+    "one row per case.",
 )
 @click.option(
     "--workers",

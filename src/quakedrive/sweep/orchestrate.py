@@ -102,6 +102,13 @@ def _check_out(spec: SweepSpec, out: Path, resume: bool) -> bool:
     if manifest is None:
         if store.part_files(out):
             raise InputError(out, "holds result parts but no _manifest.json: not resumable")
+        if out.is_dir() and any(out.iterdir()):
+            # never mix a sweep's parts with someone else's files (and never resume into them)
+            raise InputError(
+                out,
+                f"is not empty and is not a quakedrive sweep (no {store.MANIFEST_NAME}): "
+                "choose a new or empty --out",
+            )
         return True
     if not resume:
         raise InputError(
@@ -233,7 +240,8 @@ def run_sweep(
     spec : SweepSpec or path
         The sweep (a path is read with :func:`quakedrive.sweep.load_spec`).
     out : str or Path
-        Output folder (created). It must be new unless ``resume``.
+        Output folder (created). It must be new or empty unless ``resume`` of the sweep it
+        holds; a non-empty folder without ``_manifest.json`` is refused even with ``resume``.
     workers : int, optional
         Worker processes of the local cluster (default: the machine's cores); one thread each.
     scheduler : str, optional
