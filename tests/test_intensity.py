@@ -290,3 +290,13 @@ def test_info_on_an_all_zero_record_json_has_no_nan(tmp_path, capsys):
     doc = json.loads(cap.out)
     assert doc["jma"] is None and "zero" in doc["jma_reason"]
     assert doc["components"]["NS"]["pga_cm_s2"] == 0.0
+
+
+def test_jma_intensity_refuses_a_record_shorter_than_0_3_s():
+    """The 0.3 s of the definition must lie within the record, not in the zero padding."""
+    rng = np.random.default_rng(3)
+    a = 100.0 * rng.standard_normal((3, 20))  # 0.2 s at 100 Hz
+    with pytest.raises(ParameterError, match="needs >= 0.3 s"):
+        jma_intensity(a[0], a[1], a[2], 0.01)
+    b = 100.0 * rng.standard_normal((3, 30))  # exactly 0.3 s: accepted
+    assert jma_intensity(b[0], b[1], b[2], 0.01).a0_cm_s2 > 0

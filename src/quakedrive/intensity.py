@@ -320,8 +320,11 @@ def jma_intensity(ns, ew, ud, dt: float) -> JmaIntensity:
     y = jma_filtered(ns, ew, ud, dt)
     v = np.sqrt(np.einsum("ij,ij->i", y, y))
     m = int(math.ceil(0.3 / dt - 1e-9))
-    if m > v.size:
-        raise ParameterError("dt", "the record is shorter than 0.3 s")
+    n_record = np.asarray(ns).size
+    if m > n_record:  # the padded tail must not make up the 0.3 s of a too-short record
+        raise ParameterError(
+            "ns/ew/ud", f"the record lasts {n_record * dt:g} s: JMA intensity needs >= 0.3 s"
+        )
     a0 = float(np.partition(v, v.size - m)[v.size - m])
     if not a0 > 0.0:
         raise ParameterError("acc", "the record is identically zero: no JMA intensity")
