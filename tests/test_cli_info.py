@@ -274,3 +274,41 @@ def test_text_missing_units_ragged_row(tmp_path, capsys):
 
 def test_missing_file(tmp_path, capsys):
     _bad(capsys, tmp_path / "nope.NS", match="no such file")
+
+
+def test_band_removes_baseline_drift_from_pgv_and_pgd(tmp_path, capsys):
+    """--band: a 1 Hz wave packet d(t) = D w(t) sin(2 pi t) (closed-form displacement, zero at
+    both ends) plus a 1 cm/s2 baseline offset.  As recorded, the offset integrates to c t^2/2 =
+    800 cm over 40 s; band-passed 0.1-20 Hz, PGD is the packet's own max |d| and PGV its max |v|."""
+    dt, T, D, w = 0.01, 40.0, 5.0, 2 * np.pi
+    t = np.arange(int(T / dt) + 1) * dt
+    env = np.sin(np.pi * t / T) ** 2
+    denv = np.pi / T * np.sin(2 * np.pi * t / T)
+    ddenv = 2 * (np.pi / T) ** 2 * np.cos(2 * np.pi * t / T)
+    d = D * env * np.sin(w * t)
+    v = D * (denv * np.sin(w * t) + env * w * np.cos(w * t))
+    a = D * (ddenv * np.sin(w * t) + 2 * denv * w * np.cos(w * t) - env * w * w * np.sin(w * t))
+    f = tmp_path / "packet.txt"
+    np.savetxt(f, np.column_stack([t, a + 1.0]), fmt="%.9f")
+    opts = ["--format", "text", "--columns", "time,EW", "--units", "cm/s2", "--json"]
+    rc, out, _ = _run(capsys, f, *opts)
+    raw = json.loads(out)["components"]["EW"]
+    assert rc == 0 and raw["pgd_cm"] > 700.0  # the offset's c t^2 / 2
+    rc, out, _ = _run(capsys, f, *opts, "--band", "0.1,20")
+    data = json.loads(out)
+    band = data["components"]["EW"]
+    assert rc == 0 and data["processing"]["band_hz"] == [0.1, 20.0]
+    # the filter's tiny low-frequency residue (~1e-4 of the acceleration) integrates twice,
+    # so PGD is recovered to ~7 % (a property of filtering then integrating, not of the code);
+    # the drift itself (800 cm, 160 x D) is gone
+    assert band["pgd_cm"] == pytest.approx(np.abs(d).max(), rel=0.1)
+    assert band["pgv_cm_s"] == pytest.approx(np.abs(v).max(), rel=0.02)
+
+
+def test_band_bad_value_exits_3(tmp_path, capsys):
+    f = tmp_path / "r.txt"
+    np.savetxt(f, np.random.default_rng(0).standard_normal((200, 1)), fmt="%.5f")
+    rc, out, err = _run(
+        capsys, f, "--columns", "EW", "--units", "gal", "--dt", "0.01", "--band", "5,1"
+    )
+    assert rc == 3 and out == "" and len(err.strip().splitlines()) == 1 and "--band" in err

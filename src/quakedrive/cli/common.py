@@ -182,3 +182,17 @@ def read_record(
     if dt is not None:
         opts["dt"] = dt
     return read(*files, **opts)
+
+
+def parse_band(text: str | None) -> tuple[float, float] | None:
+    """Parse ``--band LOW,HIGH`` [Hz] (or ``none``) into ``(low, high)`` or None."""
+    if text is None or text.strip().lower() in ("none", "off", ""):
+        return None
+    parts = [s.strip() for s in text.split(",")]
+    try:
+        lo, hi = (float(s) for s in parts)
+    except ValueError:
+        raise ParameterError("--band", f"expected LOW,HIGH [Hz] or 'none', got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ParameterError("--band", f"expected 0 < LOW < HIGH [Hz], got {text!r}")
+    return (lo, hi)

@@ -6,7 +6,7 @@ from typing import Any
 
 import click
 
-from quakedrive.cli.common import emit_json, json_option, read_record, record_options
+from quakedrive.cli.common import emit_json, json_option, parse_band, read_record, record_options
 
 
 def info_dict(gm) -> dict:
@@ -32,8 +32,14 @@ def info_dict(gm) -> dict:
 @click.command("info")
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @record_options
+@click.option(
+    "--band",
+    default=None,
+    help="Demean and band-pass LOW,HIGH [Hz] (zero-phase Butterworth, order 4) before measuring; "
+    "default: the record as given (a raw record's PGV/PGD then carry its baseline drift).",
+)
 @json_option
-def info(files, fmt, columns, units, dt, trim, station, sensor, as_json) -> None:
+def info(files, fmt, columns, units, dt, trim, station, sensor, band, as_json) -> None:
     """Show a record's metadata and intensity measures (PGA, PGV, PGD, JMA intensity, ...).
 
     FILES are the files of one station (the three K-NET components, three PEER .AT2 files,
@@ -45,13 +51,30 @@ def info(files, fmt, columns, units, dt, trim, station, sensor, as_json) -> None
       quakedrive info AA06EA01.csv --json
       quakedrive info sct190985.txt --columns time,NS,EW,UD --units g
       quakedrive info SCT18509.txt --columns EW --units cm/s2 --dt 0.01
+      quakedrive info AA06EA01.csv --band 0.1,20   # PGV/PGD free of baseline drift
     """
     gm = read_record(files, fmt, columns, units, dt, trim=trim, station=station, sensor=sensor)
+    lohi = parse_band(band)
+    if lohi is not None:
+        gm = _band_passed(gm, *lohi)
     data = info_dict(gm)
+    data["processing"] = {"band_hz": list(lohi) if lohi else None}
     if as_json:
         emit_json(data)
         return
     _print_tables(data)
+
+
+def _band_passed(gm, low_hz: float, high_hz: float):
+    """The record demeaned and band-passed (``processing.bandpass_record``, zero-phase)."""
+    import warnings
+
+    from quakedrive.processing import BandpassWarning, bandpass_record, demean
+
+    gm = gm.map(lambda a, _dt: demean(a))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BandpassWarning)  # the clipped corner is logged
+        return bandpass_record(gm, low_hz, high_hz)
 
 
 def _fmt(v: Any, spec: str = ".4g") -> str:
@@ -104,7 +127,9 @@ def _print_tables(data: dict) -> None:
     console.print(head)
 
     comps = data.get("components", {})
-    table = Table(title="intensity measures (as recorded)")
+    band = (data.get("processing") or {}).get("band_hz")
+    title = f"band-passed {band[0]:g}-{band[1]:g} Hz" if band else "as recorded"
+    table = Table(title=f"intensity measures ({title})")
     table.add_column("measure")
     for name in comps:
         table.add_column(name, justify="right")

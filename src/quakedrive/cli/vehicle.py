@@ -15,6 +15,7 @@ from quakedrive.cli.common import (
     emit_json,
     json_option,
     make_dir,
+    parse_band,
     read_record,
     record_options,
 )
@@ -244,19 +245,6 @@ def harmonic(freqs, amplitude, speed, vehicle, plot, as_json):
 
 
 # ------------------------------------------------------------------------------------------
-def _parse_band(text: str | None):
-    if text is None or text.strip().lower() in ("none", "off", ""):
-        return None
-    parts = [s.strip() for s in text.split(",")]
-    try:
-        lo, hi = (float(s) for s in parts)
-    except ValueError:
-        raise ParameterError("--band", f"expected LOW,HIGH [Hz] or 'none', got {text!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-        raise ParameterError("--band", f"expected 0 < LOW < HIGH [Hz], got {text!r}")
-    return (lo, hi)
-
-
 @click.command(short_help="One run of the vehicle model on a record (Fig. 12).")
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
 @record_options
@@ -303,7 +291,7 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, as_jso
     if pga is not None:
         _positive("--pga", pga)
     _positive("--speed", speed)
-    bandpass = _parse_band(band)
+    bandpass = parse_band(band)
     check_figure_path(plot, "--plot")
     for path in files:
         if path.is_dir():
