@@ -5,6 +5,9 @@ rtol 1e-6, pure-Python right-hand side with the same algebraic loops), one case.
 Contender: :func:`quakedrive.simulate.simulate_batch` with 1, 100 and 1000 cases
 (scale, speed) on the same record, on ONE core (``numba.set_num_threads(1)``), then on all.
 
+Times are CPU times of this process (``time.process_time``) for the baseline and the one-core
+rows, so that other work on a shared machine does not count; the all-threads row is wall time.
+
 Also printed: ns per case-step (one RK4 sub-step = 4 evaluations of the derivatives) against
 an estimate of the machine's limit, and the peak memory of a 10,000-case batch of a 60 s record
 in summary mode (tracemalloc for Python/numpy allocations, ru_maxrss for the process).
@@ -61,14 +64,17 @@ def truncate(m: RoadMotion, seconds: float) -> RoadMotion:
     return RoadMotion(m.dt, m.x[:n], m.y[:n], m.z[:n], m.azimuth_deg, m.scale, m.name)
 
 
-def batch_time(m: RoadMotion, ncase: int, repeat: int = 1) -> tuple[float, dict]:
+def batch_time(
+    m: RoadMotion, ncase: int, repeat: int = 1, clock=time.process_time
+) -> tuple[float, dict]:
+    """Best of ``repeat`` times [s] of a batch of ``ncase`` cases, and its step counts."""
     scales = np.linspace(0.1, 1.0, ncase)
     best = math.inf
     df = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         df = simulate_batch(m, scales=scales, speeds_kmh=[100.0])
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     info = {
         "steps": int(df.rhs_evaluations.iloc[-1]) / 4.0,
         "iters": float(df.mean_loop_iterations.mean()),
@@ -120,32 +126,33 @@ def main() -> None:
         except ImportError:
             print("baseline quakedrive.reference.simulate_reference: ABSENT")
         else:
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             _, summ = simulate_reference(motion, speed_kmh=100.0)
-            base = time.perf_counter() - t0
+            base = time.process_time() - t0
             print(f"baseline solve_ivp RK45 rtol 1e-6: {base:.2f} s, nfev {summ.get('nfev')}")
 
     numba.set_num_threads(1)
     rows = []
     info = {}
     for nc in counts:
-        el, info = batch_time(motion, nc, repeat=3 if nc == 1 else 1)
+        el, info = batch_time(motion, nc, repeat=5 if nc == 1 else 3)
         rows.append(("1", nc, el, info))
     if nthreads > 1:
         numba.set_num_threads(nthreads)
-        el, info2 = batch_time(motion, counts[-1])
+        el, info2 = batch_time(motion, counts[-1], clock=time.perf_counter)
         rows.append((str(nthreads), counts[-1], el, info2))
         numba.set_num_threads(1)
 
     steps = info["steps"]
     iters = info["iters"]
-    # machine limit estimate: transcendental calls per case-step (4 evaluations; per loop
-    # iteration 4 x (atan + sin) + 2 x cos (Newton slope) + cos, sin of delta; per evaluation
-    # outside the loop: cos, sin psi, atan, sqrt) times the measured libm cost, plus the
-    # arithmetic (~60 flops per iteration, ~80 per evaluation) at 2 flops/cycle
+    # machine limit estimate: libm calls per case-step (4 evaluations; per loop iteration
+    # 4 x (atan + sin); per evaluation the atan of the body slip angle; the sin/cos of the steer
+    # and yaw angles are polynomials, the Newton slopes use sqrt) times the measured libm cost,
+    # plus the arithmetic (~70 flops per iteration, ~200 per evaluation with the 3 x 3
+    # Jacobian of the first iteration) at 2 flops/cycle
     tns = transcendental_ns()
-    per_eval_trans = iters * (4 * 2 + 2 + 2) + 4
-    per_eval_flops = iters * 60 + 80
+    per_eval_trans = iters * 4 * 2 + 1
+    per_eval_flops = iters * 70 + 200
     clock_hz = _clock_hz()
     limit_ns = 4 * (per_eval_trans * tns + per_eval_flops / (2 * clock_hz) * 1e9)
 
@@ -170,6 +177,7 @@ def main() -> None:
     print()
     print(f"mean loop iterations per evaluation: {iters:.2f}; RK4 sub-steps per case: {steps:.0f}")
     print(f"libm transcendental: {tns:.1f} ns; clock {clock_hz / 1e9:.2f} GHz")
+    print("(baseline and 1-thread rows: CPU time of this process; other rows: wall time)")
 
     # memory of a big summary-mode batch on a 60 s record
     m60 = truncate(motion, 60.0)

@@ -20,10 +20,13 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from quakedrive.model import (
     A_ALT,
+    A_ALT_NEXT,
     A_ATR,
+    A_ATR_NEXT,
     A_BETA,
     A_BODY_BETA,
     A_CONV,
@@ -38,6 +41,7 @@ from quakedrive.model import (
     A_THETA,
     A_W,
     NAUX,
+    NPARAM,
     NSTATE,
     P_MIN_SPEED_FRACTION,
     P_SPIN_BETA,
@@ -46,7 +50,11 @@ from quakedrive.model import (
     S_U,
     S_V,
     S_Y,
-    derivatives,
+    S_Z1,
+    S_Z1D,
+    S_Z2,
+    S_Z2D,
+    evaluate,
 )
 from quakedrive.tyre import drop_stale_cache
 
@@ -100,7 +108,7 @@ HIST_AUX = np.array(
 NHIST = NSTATE + HIST_AUX.size
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _init_summary(summ, ev, env) -> None:
     summ[:] = 0.0
     summ[K_MIN_W] = np.inf
@@ -108,7 +116,7 @@ def _init_summary(summ, ev, env) -> None:
     env[:] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _monitor(t, y, aux, summ, ev) -> None:
     """Update the running maxima and the first-occurrence events at time t."""
     summ[K_MAX_V] = max(summ[K_MAX_V], abs(y[S_V]))
@@ -139,37 +147,7 @@ def _monitor(t, y, aux, summ, ev) -> None:
     summ[K_T_END] = t
 
 
-@njit(cache=True)
-def _finite(y, aux) -> bool:
-    for i in range(NSTATE):
-        if not math.isfinite(y[i]):
-            return False
-    for i in range(NAUX):
-        if not math.isfinite(aux[i]):
-            return False
-    return True
-
-
-@njit(cache=True)
-def _eval(y, gx, gy, gz, p, out, aux, t, summ, ev) -> None:
-    derivatives(y, gx, gy, gz, p, out, aux)
-    if aux[A_CONV] == 0.0:
-        summ[K_N_LOOP_FAIL] += 1.0
-        if ev[E_LOOP] < 0.0:
-            ev[E_LOOP] = t
-    # tyre events are checked at every evaluation: no force is ever zeroed without a flag
-    for i in range(4):
-        if aux[A_W + i] <= 0.0 and ev[E_LIFT + i] < 0.0:
-            ev[E_LIFT + i] = t
-        if aux[A_SAT + i] != 0.0 and ev[E_SAT + i] < 0.0:
-            ev[E_SAT + i] = t
-    summ[K_N_EVAL] += 1.0
-    summ[K_SUM_ITER] += aux[A_ITER]
-    if aux[A_ITER] > summ[K_MAX_ITER]:
-        summ[K_MAX_ITER] = aux[A_ITER]
-
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _write_row(hist, row, y, aux) -> None:
     for i in range(NSTATE):
         hist[row, i] = y[i]
@@ -177,7 +155,7 @@ def _write_row(hist, row, y, aux) -> None:
         hist[row, NSTATE + j] = aux[HIST_AUX[j]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_case(gx, gy, gz, dt, nsub, scale, v0, p, env_dt, history, hist, summ, env, ev) -> None:
     """Integrate one case; results go into ``summ`` (NSUM,), ``env``, ``ev`` (NEV,) and, if
     ``history``, ``hist`` (n, NHIST).
@@ -194,20 +172,25 @@ def run_case(gx, gy, gz, dt, nsub, scale, v0, p, env_dt, history, hist, summ, en
         Factor on the ground acceleration.
     v0 : float
         Initial speed [m/s].
-    p : ndarray
-        Packed parameters (:func:`quakedrive.model.pack_parameters`).
+    p : tuple of float
+        Packed parameters (:func:`quakedrive.model.pack_parameters`) as a tuple (see
+        :func:`run_batch`).
     env_dt : float
         Interval of the |Y| envelope [s]; ``env`` has one entry per multiple of it.
+
+    Notes
+    -----
+    The derivatives are :func:`quakedrive.model.evaluate` inlined here on scalars, at one call
+    site (a loop over the four RK4 stages), and everything else of an evaluation is written
+    out in this function: an array passed into an inlined function costs two atomic
+    reference-count operations per call, which were a fifth of the run time.
     """
     n = gx.size
     nenv = env.size
     _init_summary(summ, ev, env)
     y = np.zeros(NSTATE)
     yt = np.zeros(NSTATE)
-    k1 = np.zeros(NSTATE)
-    k2 = np.zeros(NSTATE)
-    k3 = np.zeros(NSTATE)
-    k4 = np.zeros(NSTATE)
+    ks = np.zeros((4, NSTATE))  # the RK4 stage derivatives k1..k4, one contiguous block
     aux = np.zeros(NAUX)
     y[S_U] = v0
     h = dt / nsub
@@ -221,6 +204,8 @@ def run_case(gx, gy, gz, dt, nsub, scale, v0, p, env_dt, history, hist, summ, en
     have_prev = False
     w0d = w0l = w0t = 0.0
     w1d = w1l = w1t = 0.0
+    n_eval = sum_iter = max_iter = n_fail = 0.0
+    f = ts = 0.0
     k = 0
     while k < n:
         last = k == n - 1
@@ -234,60 +219,112 @@ def run_case(gx, gy, gz, dt, nsub, scale, v0, p, env_dt, history, hist, summ, en
             dgx = gx[k + 1] * scale - gx0
             dgy = gy[k + 1] * scale - gy0
             dgz = gz[k + 1] * scale - gz0
+        stop = False
         for s in range(ns):
             f0 = s / nsub
             t = (k + f0) * dt
-            _eval(y, gx0 + dgx * f0, gy0 + dgy * f0, gz0 + dgz * f0, p, k1, aux, t, summ, ev)
-            # loop unknowns at t (for the warm-start predictors of the later stages)
-            w1d, w1l, w1t = aux[A_DELTA_NEXT], aux[A_ALT], aux[A_ATR]
-            if not _finite(y, aux):
-                status = STATUS_FAILED
+            for stage in range(4):
+                if stage == 0:  # the derivative at the current state (time t)
+                    f = f0
+                    ts = t
+                    for i in range(NSTATE):
+                        yt[i] = y[i]
+                elif stage == 1:  # t + h/2
+                    f = (s + 0.5) / nsub
+                    ts = t + 0.5 * h
+                    for i in range(NSTATE):
+                        yt[i] = y[i] + 0.5 * h * ks[0, i]
+                    if have_prev:  # linear predictor from the previous sub-step (same step h)
+                        aux[A_DELTA_NEXT] = w1d + 0.5 * (w1d - w0d)
+                        aux[A_ALT_NEXT] = w1l + 0.5 * (w1l - w0l)
+                        aux[A_ATR_NEXT] = w1t + 0.5 * (w1t - w0t)
+                    w0d, w0l, w0t = w1d, w1l, w1t
+                    have_prev = True
+                elif stage == 2:  # t + h/2 again, warm start: the solution of stage 1
+                    for i in range(NSTATE):
+                        yt[i] = y[i] + 0.5 * h * ks[1, i]
+                else:  # t + h; predictor for t + h from t and t + h/2
+                    f = (s + 1.0) / nsub
+                    ts = t + h
+                    for i in range(NSTATE):
+                        yt[i] = y[i] + h * ks[2, i]
+                    aux[A_DELTA_NEXT] = 2.0 * aux[A_DELTA_NEXT] - w1d
+                    aux[A_ALT_NEXT] = 2.0 * aux[A_ALT_NEXT] - w1l
+                    aux[A_ATR_NEXT] = 2.0 * aux[A_ATR_NEXT] - w1t
+                ds, ax = evaluate(
+                    yt[S_U],
+                    yt[S_V],
+                    yt[S_R],
+                    yt[S_PSI],
+                    yt[S_Z1],
+                    yt[S_Z1D],
+                    yt[S_Z2],
+                    yt[S_Z2D],
+                    gx0 + dgx * f,
+                    gy0 + dgy * f,
+                    gz0 + dgz * f,
+                    p,
+                    aux[A_DELTA_NEXT],
+                    aux[A_ALT_NEXT],
+                    aux[A_ATR_NEXT],
+                )
+                for i in range(NSTATE):
+                    ks[stage, i] = ds[i]
+                for i in range(NAUX):
+                    aux[i] = ax[i]
+                # every evaluation: loop failures and tyre events (no force is ever zeroed
+                # without a flag), iteration counts
+                if ax[A_CONV] == 0.0:
+                    n_fail += 1.0
+                    if ev[E_LOOP] < 0.0:
+                        ev[E_LOOP] = ts
+                for i in range(4):
+                    if ax[A_W + i] <= 0.0 and ev[E_LIFT + i] < 0.0:
+                        ev[E_LIFT + i] = ts
+                    if ax[A_SAT + i] != 0.0 and ev[E_SAT + i] < 0.0:
+                        ev[E_SAT + i] = ts
+                n_eval += 1.0
+                sum_iter += ax[A_ITER]
+                max_iter = max(max_iter, ax[A_ITER])
+                if stage == 0:
+                    # loop unknowns at t (for the warm-start predictors of the later stages)
+                    w1d, w1l, w1t = ax[A_DELTA_NEXT], ax[A_ALT_NEXT], ax[A_ATR_NEXT]
+                    # non-finite state or derived quantity: x * 0 is 0 unless x is inf/nan
+                    z = 0.0
+                    for i in range(NSTATE):
+                        z += y[i] * 0.0
+                    for i in range(NAUX):
+                        z += aux[i] * 0.0
+                    if not math.isfinite(z):
+                        status = STATUS_FAILED
+                        stop = True
+                        break
+                    if s == 0:  # a record sample: monitor, envelope, history row
+                        _monitor(t, y, aux, summ, ev)
+                        ay = abs(y[S_Y])
+                        if ay > max_y:
+                            max_y = ay
+                        while ie < nenv and t >= ie * env_dt - eps_t:
+                            env[ie] = max_y
+                            ie += 1
+                        if history:
+                            _write_row(hist, k, y, aux)
+                        rows = k + 1
+                    if abs(ax[A_BODY_BETA]) > spin_beta or ax[A_SPEED] < v_min:
+                        status = STATUS_SPIN
+                        ev[E_SPIN] = t
+                        if s != 0:  # the state at the spin-out enters the maxima, not the history
+                            _monitor(t, y, aux, summ, ev)
+                            max_y = max(max_y, abs(y[S_Y]))
+                        stop = True
+                        break
+                    if last:
+                        stop = True
+                        break
+            if stop:
                 break
-            if s == 0:  # a record sample: monitor, envelope, history row
-                _monitor(t, y, aux, summ, ev)
-                ay = abs(y[S_Y])
-                if ay > max_y:
-                    max_y = ay
-                while ie < nenv and t >= ie * env_dt - eps_t:
-                    env[ie] = max_y
-                    ie += 1
-                if history:
-                    _write_row(hist, k, y, aux)
-                rows = k + 1
-            if abs(aux[A_BODY_BETA]) > spin_beta or aux[A_SPEED] < v_min:
-                status = STATUS_SPIN
-                ev[E_SPIN] = t
-                if s != 0:  # the state at the spin-out enters the maxima, not the history
-                    _monitor(t, y, aux, summ, ev)
-                    max_y = max(max_y, abs(y[S_Y]))
-                break
-            if last:
-                break
-            # RK4 stages
-            fm = (s + 0.5) / nsub
-            f1 = (s + 1.0) / nsub
             for i in range(NSTATE):
-                yt[i] = y[i] + 0.5 * h * k1[i]
-            tm = t + 0.5 * h
-            if have_prev:  # linear predictor from the previous sub-step (same step h)
-                aux[A_DELTA_NEXT] = w1d + 0.5 * (w1d - w0d)
-                aux[A_ALT] = w1l + 0.5 * (w1l - w0l)
-                aux[A_ATR] = w1t + 0.5 * (w1t - w0t)
-            w0d, w0l, w0t = w1d, w1l, w1t
-            have_prev = True
-            _eval(yt, gx0 + dgx * fm, gy0 + dgy * fm, gz0 + dgz * fm, p, k2, aux, tm, summ, ev)
-            for i in range(NSTATE):
-                yt[i] = y[i] + 0.5 * h * k2[i]
-            _eval(yt, gx0 + dgx * fm, gy0 + dgy * fm, gz0 + dgz * fm, p, k3, aux, tm, summ, ev)
-            for i in range(NSTATE):
-                yt[i] = y[i] + h * k3[i]
-            # predictor for t + h from t and t + h/2
-            aux[A_DELTA_NEXT] = 2.0 * aux[A_DELTA_NEXT] - w1d
-            aux[A_ALT] = 2.0 * aux[A_ALT] - w1l
-            aux[A_ATR] = 2.0 * aux[A_ATR] - w1t
-            _eval(yt, gx0 + dgx * f1, gy0 + dgy * f1, gz0 + dgz * f1, p, k4, aux, t + h, summ, ev)
-            for i in range(NSTATE):
-                y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                y[i] = y[i] + (h / 6.0) * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
         if status != STATUS_OK:
             break
         k += 1
@@ -296,17 +333,26 @@ def run_case(gx, gy, gz, dt, nsub, scale, v0, p, env_dt, history, hist, summ, en
         ie += 1
     if summ[K_MIN_W] == np.inf:  # failed before the first point (cannot happen with finite input)
         summ[K_MIN_W] = 0.0
+    summ[K_N_LOOP_FAIL] = n_fail
+    summ[K_N_EVAL] = n_eval
+    summ[K_SUM_ITER] = sum_iter
+    summ[K_MAX_ITER] = max_iter
     summ[K_STATUS] = status
     summ[K_N_ROWS] = rows
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def run_batch(gx, gy, gz, dt, nsub, scales, speeds, p, env_dt, history, hist, summ, env, ev):
     """Integrate every case ``c`` (``scales[c]``, ``speeds[c]`` [m/s]) in parallel.
 
     ``summ`` (ncase, NSUM), ``env`` (ncase, nenv), ``ev`` (ncase, NEV); ``hist`` is
     (ncase, n, NHIST) in history mode, else a (1, 1, NHIST) dummy.
     """
+    if p.size != NPARAM:
+        raise ValueError("p must have NPARAM entries (model.pack_parameters)")
+    # the parameters as a tuple of scalars: passed by value into the inlined model functions,
+    # so the hot loop does no reference counting on the array
+    pt = to_fixed_tuple(p, NPARAM)
     ncase = scales.size
     for c in prange(ncase):
         hc = hist[c] if history else hist[0]
@@ -318,7 +364,7 @@ def run_batch(gx, gy, gz, dt, nsub, scales, speeds, p, env_dt, history, hist, su
             nsub,
             scales[c],
             speeds[c],
-            p,
+            pt,
             env_dt,
             history,
             hc,

@@ -3,7 +3,8 @@
 Equation numbers are those of Maruyama & Yamazaki (2002); ``docs/model.md`` gives the reading
 (axes ISO 8855: x forward, y left, z up; wheel ij: i = 1 front / 2 rear, j = 1 left / 2 right).
 
-The kernel calls :func:`derivatives`, which is built from these pieces.  Parameters reach it as
+The kernel inlines :func:`evaluate` (scalars in, tuples out; :func:`derivatives` is its array
+form), which is built from these pieces.  Parameters reach it as
 one float64 array ``p`` packed by :func:`pack_parameters` (indices ``P_*``); the solved algebraic
 loop and the derived quantities come back in the work array ``aux`` (indices ``A_*``), which also
 holds the warm start of the next evaluation.
@@ -104,7 +105,9 @@ A_BODY_BETA = 32  # body slip angle arctan(v/|u|) [rad] (19a)
 A_SPEED = 33  # V [m/s] (19b)
 A_DELTA_NEXT = 34  # next iterate of delta: the warm start of the next evaluation
 A_FP = 35  # body-axis front forces F'x11, F'y11, F'x12, F'y12 [N] (Eq. 11)
-NAUX = 39
+A_ALT_NEXT = 39  # next iterate of a_LT [m/s2]: warm start of the next evaluation
+A_ATR_NEXT = 40  # next iterate of a_TR [m/s2]: warm start of the next evaluation
+NAUX = 41
 
 
 def pack_parameters(vehicle, loop_tol: float = 1e-12, loop_max_iter: int = 50) -> np.ndarray:
@@ -137,14 +140,14 @@ def pack_parameters(vehicle, loop_tol: float = 1e-12, loop_max_iter: int = 50) -
 
 
 # -- the equations ------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def static_loads(m1: float, m2: float, lf: float, lr: float):
     """Static tyre loads W0f, W0r [N], Eq. (12a), (12b)."""
     wb = lf + lr
     return 0.5 * m2 * G * lr / wb + m1 * G / 4.0, 0.5 * m2 * G * lf / wb + m1 * G / 4.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def load_transfer(a_tr: float, a_lt: float, m2: float, h: float, d: float, lf: float, lr: float):
     """Load transfers Wtr = m2 a_TR h/d, Wtp = m2 a_LT h/(lf+lr) [N], Eq. (13).
 
@@ -154,7 +157,7 @@ def load_transfer(a_tr: float, a_lt: float, m2: float, h: float, d: float, lf: f
     return m2 * a_tr * h / d, m2 * a_lt * h / (lf + lr)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tyre_loads(w0f: float, w0r: float, wtp: float, wtr: float):
     """Tyre loads W11, W12, W21, W22 [N], Eq. (14a)-(14d)."""
     return (
@@ -165,25 +168,25 @@ def tyre_loads(w0f: float, w0r: float, wtp: float, wtr: float):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def vertical_load_change(k1: float, c1: float, zeta1: float, zeta1_dot: float) -> float:
     """Per-tyre load change (k1 zeta1 + c1 zeta1')/4 [N], subtracted in Eq. (15)."""
     return (k1 * zeta1 + c1 * zeta1_dot) / 4.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cg_height(h0: float, zeta2: float) -> float:
     """c.g. height h = h0 + zeta2 [m], Eq. (16)."""
     return h0 + zeta2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def body_slip(u: float, v: float):
     """Body slip angle beta = arctan(v/|u|) [rad] and speed V = sqrt(u2 + v2) [m/s], Eq. (19)."""
     return math.atan(v / abs(u)), math.sqrt(u * u + v * v)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def slip_angles(u: float, v: float, r: float, lf: float, lr: float, d: float, delta: float):
     """Slip angles beta11, beta12, beta21, beta22 [rad], exact per-wheel form, Eq. (18).
 
@@ -191,6 +194,12 @@ def slip_angles(u: float, v: float, r: float, lf: float, lr: float, d: float, de
     beta21 = (V beta - lr r)/(V - d r/2),         beta22 = (V beta - lr r)/(V + d r/2).
     """
     beta, vv = body_slip(u, v)
+    return wheel_slip_angles(beta, vv, r, lf, lr, d, delta)
+
+
+@njit(cache=True, error_model="numpy")
+def wheel_slip_angles(beta: float, vv: float, r: float, lf: float, lr: float, d: float, delta):
+    """Eq. (18) from the body slip angle ``beta`` [rad] and speed ``vv`` [m/s] of Eq. (19)."""
     vb = vv * beta
     half = d * r / 2.0
     left = vv - half
@@ -200,7 +209,51 @@ def slip_angles(u: float, v: float, r: float, lf: float, lr: float, d: float, de
     return front / left - delta, front / right - delta, rear / left, rear / right
 
 
-@njit(cache=True)
+#: below this |x| [rad] :func:`sin_cos` uses its Taylor polynomials
+SINCOS_SMALL = 0.25
+
+
+@njit(cache=True, error_model="numpy")
+def sin_cos(x: float):
+    """(sin x, cos x), by Taylor polynomials for |x| < ``SINCOS_SMALL``, else by libm.
+
+    The steer angle (17) and, mostly, the yaw angle are small, and the two libm calls per
+    rotation (Eq. 11, Eq. 6) are a large part of the cost of an evaluation.  For |x| < 0.25
+    the truncation error is below x^13/13! (sin) and x^14/14! (cos), i.e. < 1e-17 relative:
+    the polynomials agree with libm to the last bit or two (tested).  A NaN takes the libm
+    path and stays NaN.
+    """
+    if abs(x) < SINCOS_SMALL:
+        x2 = x * x
+        s = x2 * (
+            -1.0 / 6.0
+            + x2
+            * (
+                1.0 / 120.0
+                + x2
+                * (
+                    -1.0 / 5040.0
+                    + x2 * (1.0 / 362880.0 + x2 * (-1.0 / 39916800.0 + x2 / 6227020800.0))
+                )
+            )
+        )
+        c = x2 * (
+            1.0 / 24.0
+            + x2
+            * (
+                -1.0 / 720.0
+                + x2
+                * (
+                    1.0 / 40320.0
+                    + x2 * (-1.0 / 3628800.0 + x2 * (1.0 / 479001600.0 - x2 / 87178291200.0))
+                )
+            )
+        )
+        return x + x * s, 1.0 - 0.5 * x2 + x2 * c
+    return math.sin(x), math.cos(x)
+
+
+@njit(cache=True, error_model="numpy")
 def body_forces(fx: float, fy: float, delta: float):
     """Tyre forces in body axes F'x = Fx cos d - Fy sin d, F'y = Fx sin d + Fy cos d (Eq. 11)."""
     c = math.cos(delta)
@@ -208,7 +261,7 @@ def body_forces(fx: float, fy: float, delta: float):
     return fx * c - fy * s, fx * s + fy * c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def yaw_acceleration(
     fpx11, fpx12, fpx21, fpx22, fpy11, fpy12, fpy21, fpy22, lf, lr, d, iz
 ) -> float:
@@ -221,7 +274,7 @@ def yaw_acceleration(
     return m / iz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def vertical_accelerations(z1, z1d, z2, z2d, zg, m1, m2, k1, k2, c1, c2):
     """zeta1'', zeta2'' [m/s2] of the two-mass vertical model, Eq. (7a), (7b).
 
@@ -232,43 +285,54 @@ def vertical_accelerations(z1, z1d, z2, z2d, zg, m1, m2, k1, k2, c1, c2):
     return z1dd, z2dd
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def roll_angle(a_tr: float, m2: float, h: float, k_phi: float) -> float:
     """Quasi-static roll phi [rad] from (K_phi - m2 g h) phi = m2 a_TR h, Eq. (3)."""
     return m2 * a_tr * h / (k_phi - m2 * G * h)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pitch_angle(a_lt: float, m2: float, h: float, k2: float, lf: float, lr: float) -> float:
     """Quasi-static pitch theta [rad] from 2K(lf2 + lr2) theta = m2 a_LT h, K = k2/4, Eq. (5)."""
     return m2 * a_lt * h / (2.0 * (k2 / 4.0) * (lf * lf + lr * lr))
 
 
-@njit(cache=True)
-def tyre_eval(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
-    """One tyre: (Fy [N], Fx [N], SAT [N m], dSAT/dbeta [N m/rad], D [N], saturated).
+@njit(cache=True, error_model="numpy", inline="always")
+def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
+    """One tyre with the slopes for the Newton step of :func:`solve_loop`.
+
+    Returns ``(Fy [N], Fx [N], SAT [N m], dSAT/dbeta [N m/rad], D [N], saturated,
+    dY/dbeta [N/rad], dY/dW [-], dFx/dW [-], dSAT/dW [m])``.
 
     Eqs. (8)-(10) and (17), the same formulas as :mod:`quakedrive.tyre` fused for speed
     (reciprocals precomputed, sin(2 arctan q) = 2q/(1+q^2)); zero force and zero peak when the
-    load ``w_n`` <= 0 (contact lost).  The slope of the self-aligning torque (for the Newton step
-    on the steer angle) is computed only if ``want_slope``: d(t Y)/dbeta = t' Y + t Y',
-    Y' = D cos(C arctan phi) C phi' / (1 + phi^2), phi' = B (1 - E) + E B / (1 + (B beta)^2).
+    load ``w_n`` <= 0 (contact lost).  The slopes are computed only if ``want_slope`` (they
+    only steer the iteration, not its solution): with ang = C arctan(phi), phi(B beta) of
+    Eq. (8a) and cos(ang) = +-sqrt(1 - sin^2 ang) (negative beyond the force peak),
+
+    - Y' = dY/dbeta = D cos(ang) C phi' / (1 + phi^2), phi' = B (1 - E) + E B / (1 + (B beta)^2);
+    - dSAT/dbeta = t' Y + t Y';
+    - dY/dW = (D'/D) Y + Y' beta (B'/B) (the load enters D (9c) and B = BCD/(C D) (9a, 9d)),
+      D'/D = (2 a1 W + a2)/((a1 W + a2) W), BCD'/BCD = (1 - q^2)/((1 + q^2) W), q = W/a4;
+    - dFx/dW likewise from Eq. (10) (nonzero only with a slip ratio); dSAT/dW = t dY/dW.
     """
     if w_n <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     k = p[P_NEWTONS_PER_UNIT]
     w = w_n * p[P_UNITS_PER_NEWTON]  # load in the coefficients' unit
     q = w * p[P_INV_A4]
-    bcd = p[P_A3] * (2.0 * q / (1.0 + q * q))  # (9a)
     c = p[P_CLAT]  # (9b)
     d = (p[P_A1] * w + p[P_A2]) * w  # (9c)
-    b = bcd * p[P_INV_CLAT] / d  # (9d)
+    qq = 1.0 + q * q
+    # B = BCD/(C D) (9d), BCD = a3 sin(2 arctan q) = a3 2q/(1 + q^2) (9a): one division
+    b = p[P_A3] * (2.0 * q) * p[P_INV_CLAT] / (qq * d)
     e = p[P_ELAT]
     bb = b * beta
     phi = bb if e == 0.0 else bb - e * (bb - math.atan(bb))
-    ang = c * math.atan(phi)
-    y = d * k * math.sin(ang)  # Y(beta) [N], Eq. (8a)
-    sat = 1.0 if abs(phi) > p[P_PEAK_PHASE_LAT] else 0.0  # beyond the force peak
+    sn = math.sin(c * math.atan(phi))
+    y = d * k * sn  # Y(beta) [N], Eq. (8a)
+    beyond = abs(phi) > p[P_PEAK_PHASE_LAT]
+    sat = 1.0 if beyond else 0.0  # beyond the force peak
     fx = 0.0
     s = p[P_SLIP]
     if s != 0.0:
@@ -282,31 +346,86 @@ def tyre_eval(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
     if ab < p[P_BETA0]:
         trail = t0 * (1.0 - ab * p[P_INV_BETA0])  # t(beta), docs/model.md
     torque = trail * y  # SAT, Eq. (17)
-    slope = 0.0
+    slope = dy = dyw = dfxw = dsatw = 0.0
     if want_slope:
+        cs = math.sqrt(max(0.0, 1.0 - sn * sn))
+        if beyond:
+            cs = -cs
         dphi = b if e == 0.0 else b * (1.0 - e) + e * b / (1.0 + bb * bb)
-        dy = d * k * math.cos(ang) * c * dphi / (1.0 + phi * phi)
+        dy = d * k * cs * c * dphi / (1.0 + phi * phi)
         dtrail = 0.0
         if ab < p[P_BETA0] and beta != 0.0:
             dtrail = -t0 * p[P_INV_BETA0] if beta > 0.0 else t0 * p[P_INV_BETA0]
         slope = dtrail * y + trail * dy
-    return -y, fx, torque, slope, d * k, sat
+        dd_d = (2.0 * p[P_A1] * w + p[P_A2]) / d  # D'/D [1/unit]
+        db_b = (1.0 - q * q) / (qq * w) - dd_d  # B'/B [1/unit]
+        dyw = (dd_d * y + dy * beta * db_b) * p[P_UNITS_PER_NEWTON]
+        dsatw = trail * dyw
+        if s != 0.0:
+            dfxw = _longitudinal_load_slope(s, w, p) * p[P_UNITS_PER_NEWTON] * k
+    return -y, fx, torque, slope, d * k, sat, dy, dyw, dfxw, dsatw
 
 
-@njit(cache=True)
-def solve_loop(u, v, r, h, dw, gxl, gyl, p, aux) -> None:
+@njit(cache=True, error_model="numpy", inline="always")
+def _longitudinal_load_slope(s: float, w: float, p: np.ndarray) -> float:
+    """d/dW of the longitudinal Magic Formula (8a), (10) at slip ratio s [unit/unit].
+
+    BCD = (b3 W^2 + b4 W) exp(-b5 W), D = (b1 W + b2) W, B = BCD/(C D): with ang = C arctan(phi),
+    dy/dW = D' sin(ang) + D cos(ang) C/(1 + phi^2) dphi/dB B', dphi/dB = s (1 - E + E/(1+(Bs)^2)).
+    """
+    b1, b2, b3, b4, b5 = p[P_B1], p[P_B2], p[P_B3], p[P_B4], p[P_B5]
+    cx = p[P_CLONG]
+    e = p[P_ELONG]
+    bx, _, dx, bcd = longitudinal_coefficients(w, b1, b2, b3, b4, b5, cx)
+    bs = bx * s
+    phi = bs if e == 0.0 else bs - e * (bs - math.atan(bs))
+    ang = cx * math.atan(phi)
+    dd = 2.0 * b1 * w + b2
+    dbcd = (2.0 * b3 * w + b4) * math.exp(-b5 * w) - b5 * bcd
+    db = bx * (dbcd / bcd - dd / dx)
+    dphi_db = s * (1.0 - e + e / (1.0 + bs * bs))
+    return dd * math.sin(ang) + dx * math.cos(ang) * cx / (1.0 + phi * phi) * dphi_db * db
+
+
+@njit(cache=True, error_model="numpy")
+def tyre_eval(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
+    """One tyre: (Fy [N], Fx [N], SAT [N m], dSAT/dbeta [N m/rad], D [N], saturated).
+
+    :func:`tyre_eval_full` without the slopes dY/dbeta, dY/dW, dFx/dW.
+    """
+    fy, fx, torque, slope, dpk, sat, _, _, _, _ = tyre_eval_full(beta, w_n, p, want_slope)
+    return fy, fx, torque, slope, dpk, sat
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0):
     """Solve the algebraic loops at one instant.
 
-    Unknowns: the steer angle delta (Eq. 17, through the slip angles 18) and the accelerations
-    a_LT, a_TR (Eq. 21) that set the loads (13)-(15).  Each iteration evaluates the four tyres
-    at the current (delta, a_LT, a_TR); a_LT, a_TR are updated by fixed point (their loop gain
-    is small) and delta by a Newton step on delta - (SAT11 + SAT12)/Kst = 0 (chord method: the
-    slope of the first iteration is kept; plain fixed point if the Newton denominator is < 0.5).
+    Unknowns x = (delta, a_LT, a_TR): the steer angle of Eq. (17) (through the slip angles 18)
+    and the accelerations of Eq. (21) that set the loads (13)-(15).  Residuals::
 
-    Starting from the values in ``aux`` (warm start), it stops when every unknown changes by
-    at most ``tol |x| + atol`` (``tol`` = ``p[P_TOL]``; atol 1e-14 rad and 1e-11 m/s2), or
-    after ``p[P_MAXIT]`` iterations (then ``aux[A_CONV] = 0``).  The tyre quantities of the
-    last iterate go into ``aux``.
+        R_delta = (SAT11 + SAT12)/Kst - delta                                 (17)
+        R_LT = sum F'x / m2 - a_LT,   R_TR = sum F'y / m2 - a_TR               (21), (11)
+
+    with F' the body-axis forces (rear wheels not steered) of the tyres evaluated at x.  Each
+    iteration evaluates the four tyres at the current x and takes a chord Newton step
+    x <- x - J^-1 R, J the 3 x 3 Jacobian of R at the first iterate (analytic, from the tyre
+    slopes of :func:`tyre_eval_full` and dW/da of (13)-(14)).  When J is badly conditioned
+    (the Newton denominator of (17) 1 + (dSAT11 + dSAT12)/dbeta / Kst < 0.5, or det(-J) <
+    0.25) the step is the plain fixed point x <- x + R.
+
+    Starting from the warm start (``delta0`` [rad], ``alt0``, ``atr0`` [m/s2]), it stops
+    when the step on delta is at most ``tol |delta| + 1e-14`` rad and the forces reproduce the
+    accelerations that set the loads, |R_LT|, |R_TR| <= ``tol |sum F'/m2| + 1e-11`` m/s2
+    (``tol`` = ``p[P_TOL]``), or after ``p[P_MAXIT]`` iterations (then ``conv = 0``).
+
+    Returns ``(delta, a_LT, a_TR, W, beta, Fy, Fx, D, sat, iterations, conv, F'_front,
+    next)``: the steer angle the tyres of the last iterate were evaluated at, the force sums
+    (21) of that iterate (so the derivatives are consistent with the forces), 4-tuples per
+    wheel (11, 12, 21, 22) of loads (15), slip angles (18), forces, peaks D and saturation
+    flags, (F'x11, F'y11, F'x12, F'y12), and the next iterate (delta, a_LT, a_TR), the warm
+    start of the next call.  ``p`` is the packed parameters as an array or (in the kernel) a
+    tuple.
 
     ``gxl``, ``gyl`` are the ground accelerations in body axes (x'' cos psi + y'' sin psi,
     -x'' sin psi + y'' cos psi) [m/s2], used by the ``relative`` load-transfer option.
@@ -321,19 +440,25 @@ def solve_loop(u, v, r, h, dw, gxl, gyl, p, aux) -> None:
     relative = p[P_RELATIVE] != 0.0
     w0f = p[P_W0F] - dw
     w0r = p[P_W0R] - dw
+    # dW/da_LT = pl (-1, -1, +1, +1), dW/da_TR = pt (-1, +1, -1, +1), Eqs. (13), (14)
+    pl = 0.5 * m2 * h / (lf + lr)
+    pt = 0.5 * m2 * h / d
     # the slip angles (18) without the steer angle: fixed during the iteration
-    g11, g12, g21, g22 = slip_angles(u, v, r, lf, lr, d, 0.0)
-    delta = aux[A_DELTA_NEXT]
-    alt = aux[A_ALT]
-    atr = aux[A_ATR]
+    g11, g12, g21, g22 = wheel_slip_angles(beta, vv, r, lf, lr, d, 0.0)
+    delta = delta0
+    alt = alt0
+    atr = atr0
     conv = 0.0
     it = 0
     w11 = w12 = w21 = w22 = 0.0
     fy11 = fy12 = fy21 = fy22 = fx11 = fx12 = fx21 = fx22 = 0.0
     d11 = d12 = d21 = d22 = s11 = s12 = s21 = s22 = 0.0
     fpx11 = fpy11 = fpx12 = fpy12 = 0.0
+    alt_sum = atr_sum = 0.0
     delta_used = delta
-    inv_den = 1.0
+    # -J^-1 (fixed point: identity)
+    i11 = i22 = i33 = 1.0
+    i12 = i13 = i21 = i23 = i31 = i32 = 0.0
     while it < maxit:
         it += 1
         if relative:  # Eq. (13) as printed: u' - r v = a_LT - gxl, v' + r u = a_TR - gyl
@@ -342,57 +467,158 @@ def solve_loop(u, v, r, h, dw, gxl, gyl, p, aux) -> None:
             wtr, wtp = load_transfer(atr, alt, m2, h, d, lf, lr)
         w11, w12, w21, w22 = tyre_loads(w0f, w0r, wtp, wtr)  # (14), (15)
         first = it == 1
-        fy11, fx11, t11, q11, d11, s11 = tyre_eval(g11 - delta, w11, p, first)
-        fy12, fx12, t12, q12, d12, s12 = tyre_eval(g12 - delta, w12, p, first)
-        fy21, fx21, _, _, d21, s21 = tyre_eval(g21, w21, p, False)
-        fy22, fx22, _, _, d22, s22 = tyre_eval(g22, w22, p, False)
-        if first:  # chord Newton: the slope of the first iterate is kept
-            den = 1.0 + (q11 + q12) / kst
-            if not den > 0.5:
-                den = 1.0
-            inv_den = 1.0 / den
-        resid = (t11 + t12) / kst - delta  # Eq. (17)
-        delta_new = delta + resid * inv_den
-        cd = math.cos(delta)
-        sd = math.sin(delta)
+        fy11, fx11, t11, q11, d11, s11, y11, yw11, xw11, tw11 = tyre_eval_full(
+            g11 - delta, w11, p, first
+        )
+        fy12, fx12, t12, q12, d12, s12, y12, yw12, xw12, tw12 = tyre_eval_full(
+            g12 - delta, w12, p, first
+        )
+        fy21, fx21, _, _, d21, s21, _, yw21, xw21, _ = tyre_eval_full(g21, w21, p, first)
+        fy22, fx22, _, _, d22, s22, _, yw22, xw22, _ = tyre_eval_full(g22, w22, p, first)
+        sd, cd = sin_cos(delta)
         fpx11 = fx11 * cd - fy11 * sd  # body-axis forces, Eq. (11)
         fpy11 = fx11 * sd + fy11 * cd
         fpx12 = fx12 * cd - fy12 * sd
         fpy12 = fx12 * sd + fy12 * cd
+        if first:  # chord Newton: the Jacobian of the first iterate is kept
+            den = 1.0 + (q11 + q12) / kst
+            # -J: row delta
+            j11 = den
+            j12 = -pl * (-tw11 - tw12) / kst
+            j13 = -pt * (-tw11 + tw12) / kst
+            # d F'/d W per wheel (Fy = -Y): front F'x: Fx' cos + Y' sin, F'y: Fx' sin - Y' cos
+            ax11 = xw11 * cd + yw11 * sd
+            ax12 = xw12 * cd + yw12 * sd
+            ay11 = xw11 * sd - yw11 * cd
+            ay12 = xw12 * sd - yw12 * cd
+            # rows a_LT, a_TR; d F'/d delta = (-F'y - Y' sin d, F'x + Y' cos d) per front wheel
+            j21 = ((fpy11 + fpy12) + (y11 + y12) * sd) / m2
+            j22 = 1.0 - pl * (-ax11 - ax12 + xw21 + xw22) / m2
+            j23 = -pt * (-ax11 + ax12 - xw21 + xw22) / m2
+            j31 = (-(fpx11 + fpx12) - (y11 + y12) * cd) / m2
+            j32 = -pl * (-ay11 - ay12 - yw21 - yw22) / m2
+            j33 = 1.0 - pt * (-ay11 + ay12 + yw21 - yw22) / m2
+            c11 = j22 * j33 - j23 * j32
+            c12 = j13 * j32 - j12 * j33
+            c13 = j12 * j23 - j13 * j22
+            det = j11 * c11 + j21 * c12 + j31 * c13
+            if den > 0.5 and det > 0.25:
+                inv = 1.0 / det
+                i11 = c11 * inv
+                i12 = c12 * inv
+                i13 = c13 * inv
+                i21 = (j23 * j31 - j21 * j33) * inv
+                i22 = (j11 * j33 - j13 * j31) * inv
+                i23 = (j13 * j21 - j11 * j23) * inv
+                i31 = (j21 * j32 - j22 * j31) * inv
+                i32 = (j12 * j31 - j11 * j32) * inv
+                i33 = (j11 * j22 - j12 * j21) * inv
+        r1 = (t11 + t12) / kst - delta  # Eq. (17)
         # rear wheels are not steered (delta_2j = 0): F' = F;  Eq. (21)
-        alt_new = ((fpx11 + fpx12) + (fx21 + fx22)) / m2
-        atr_new = ((fpy11 + fpy12) + (fy21 + fy22)) / m2
+        alt_sum = ((fpx11 + fpx12) + (fx21 + fx22)) / m2
+        atr_sum = ((fpy11 + fpy12) + (fy21 + fy22)) / m2
+        r2 = alt_sum - alt
+        r3 = atr_sum - atr
+        step = i11 * r1 + i12 * r2 + i13 * r3
         done = (
-            abs(delta_new - delta) <= tol * abs(delta_new) + 1e-14
-            and abs(alt_new - alt) <= tol * abs(alt_new) + 1e-11
-            and abs(atr_new - atr) <= tol * abs(atr_new) + 1e-11
+            abs(step) <= tol * abs(delta + step) + 1e-14
+            and abs(r2) <= tol * abs(alt_sum) + 1e-11
+            and abs(r3) <= tol * abs(atr_sum) + 1e-11
         )
         delta_used = delta
-        delta = delta_new
-        alt = alt_new
-        atr = atr_new
+        delta = delta + step
+        alt = alt + (i21 * r1 + i22 * r2 + i23 * r3)
+        atr = atr + (i31 * r1 + i32 * r2 + i33 * r3)
         if done:
             conv = 1.0
             break
-    aux[A_W + 0], aux[A_W + 1], aux[A_W + 2], aux[A_W + 3] = w11, w12, w21, w22
-    aux[A_BETA + 0], aux[A_BETA + 1] = g11 - delta_used, g12 - delta_used
-    aux[A_BETA + 2], aux[A_BETA + 3] = g21, g22
-    aux[A_FY + 0], aux[A_FY + 1], aux[A_FY + 2], aux[A_FY + 3] = fy11, fy12, fy21, fy22
-    aux[A_FX + 0], aux[A_FX + 1], aux[A_FX + 2], aux[A_FX + 3] = fx11, fx12, fx21, fx22
-    aux[A_DPK + 0], aux[A_DPK + 1], aux[A_DPK + 2], aux[A_DPK + 3] = d11, d12, d21, d22
-    aux[A_SAT + 0], aux[A_SAT + 1], aux[A_SAT + 2], aux[A_SAT + 3] = s11, s12, s21, s22
-    aux[A_FP + 0], aux[A_FP + 1], aux[A_FP + 2], aux[A_FP + 3] = fpx11, fpy11, fpx12, fpy12
-    aux[A_DELTA] = delta_used  # the steer angle the forces were computed with
-    aux[A_ALT] = alt  # the body-axis sums of those forces (21)
-    aux[A_ATR] = atr
-    aux[A_ITER] = it
-    aux[A_CONV] = conv
-    aux[A_DELTA_NEXT] = delta  # warm start of the next call
+    return (
+        delta_used,  # the steer angle the forces were computed with
+        alt_sum,  # the body-axis sums of those forces (21)
+        atr_sum,
+        (w11, w12, w21, w22),
+        (g11 - delta_used, g12 - delta_used, g21, g22),
+        (fy11, fy12, fy21, fy22),
+        (fx11, fx12, fx21, fx22),
+        (d11, d12, d21, d22),
+        (s11, s12, s21, s22),
+        float(it),
+        conv,
+        (fpx11, fpy11, fpx12, fpy12),
+        (delta, alt, atr),  # the next iterate: warm start of the next call
+    )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
+def evaluate(u, v, r, psi, z1, z1d, z2, z2d, gx, gy, gz, p, delta0, alt0, atr0):
+    """Time derivative of the state with the loops solved, on scalars (the kernel's form).
+
+    Eqs. (2), (4), (6), (7), (11), (16), (15), (19) around :func:`solve_loop`; the arguments
+    are the state (u, v, r, psi, zeta1, zeta1', zeta2, zeta2'; X, Y do not enter), the ground
+    acceleration, the parameters and the warm start of the loop.  Returns ``(dstate, aux)``:
+    the NSTATE-tuple of the derivative and the NAUX-tuple of the derived quantities in the
+    order of the ``A_*`` indices.  Pure: no array is passed or written, so that the compiled
+    kernel can inline it without reference counting.
+    """
+    sp, cp = sin_cos(psi)
+    gxl = gx * cp + gy * sp  # ground acceleration in body axes (11a)
+    gyl = -gx * sp + gy * cp  # (11b)
+    h = cg_height(p[P_H0], z2)  # (16)
+    dw = vertical_load_change(p[P_K1], p[P_C1], z1, z1d)  # (15)
+    beta, vv = body_slip(u, v)  # (19)
+    delta, alt, atr, w, b, fy, fx, dpk, sat, it, conv, fp, nxt = solve_loop(
+        beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0
+    )
+    # body-axis forces of the converged iterate (computed with delta); rear not steered
+    m2 = p[P_M2]
+    fpx11, fpy11, fpx12, fpy12 = fp
+    z1dd, z2dd = vertical_accelerations(
+        z1, z1d, z2, z2d, gz, p[P_M1], m2, p[P_K1], p[P_K2], p[P_C1], p[P_C2]
+    )  # (7)
+    rdot = yaw_acceleration(
+        fpx11, fpx12, fx[2], fx[3], fpy11, fpy12, fy[2], fy[3], p[P_LF], p[P_LR], p[P_D], p[P_IZ]
+    )  # (2)
+    dstate = (
+        alt + v * r - gxl,  # (11a)
+        atr - u * r - gyl,  # (11b)
+        rdot,
+        r,  # (4)
+        u * cp - v * sp,  # (6a)
+        u * sp + v * cp,  # (6b)
+        z1d,
+        z1dd,
+        z2d,
+        z2dd,
+    )
+    aux = (
+        (delta, alt, atr)  # A_DELTA, A_ALT, A_ATR
+        + w  # A_W
+        + b  # A_BETA
+        + fy  # A_FY
+        + fx  # A_FX
+        + dpk  # A_DPK
+        + sat  # A_SAT
+        + (
+            it,  # A_ITER
+            conv,  # A_CONV
+            h,  # A_H
+            roll_angle(atr, m2, h, p[P_KPHI]),  # A_PHI (3)
+            pitch_angle(alt, m2, h, p[P_K2], p[P_LF], p[P_LR]),  # A_THETA (5)
+            beta,  # A_BODY_BETA
+            vv,  # A_SPEED
+            nxt[0],  # A_DELTA_NEXT
+        )
+        + fp  # A_FP
+        + (nxt[1], nxt[2])  # A_ALT_NEXT, A_ATR_NEXT
+    )
+    return dstate, aux
+
+
+@njit(cache=True, error_model="numpy")
 def derivatives(state, gx, gy, gz, p, out, aux) -> None:
     """Time derivative of the state, Eqs. (2), (4), (6), (7), (11) with the loops solved.
+
+    The array form of :func:`evaluate` (the kernel inlines :func:`evaluate` itself).
 
     Parameters
     ----------
@@ -406,50 +632,27 @@ def derivatives(state, gx, gy, gz, p, out, aux) -> None:
     out : ndarray (10,)
         Receives the derivative.
     aux : ndarray (NAUX,)
-        Warm start in, derived quantities out (steer angle, loads, slip angles, forces, a_LT,
-        a_TR, roll, pitch, ...).
+        Warm start in (``A_DELTA_NEXT``, ``A_ALT_NEXT``, ``A_ATR_NEXT``), derived quantities
+        out (steer angle, loads, slip angles, forces, a_LT, a_TR, roll, pitch, ...).
     """
-    u = state[S_U]
-    v = state[S_V]
-    r = state[S_R]
-    psi = state[S_PSI]
-    z1 = state[S_Z1]
-    z1d = state[S_Z1D]
-    z2 = state[S_Z2]
-    z2d = state[S_Z2D]
-    cp = math.cos(psi)
-    sp = math.sin(psi)
-    gxl = gx * cp + gy * sp  # ground acceleration in body axes (11a)
-    gyl = -gx * sp + gy * cp  # (11b)
-    h = cg_height(p[P_H0], z2)  # (16)
-    dw = vertical_load_change(p[P_K1], p[P_C1], z1, z1d)  # (15)
-    solve_loop(u, v, r, h, dw, gxl, gyl, p, aux)
-    # body-axis forces of the converged iterate (computed with aux[A_DELTA]); rear not steered
-    m2 = p[P_M2]
-    alt = aux[A_ALT]
-    atr = aux[A_ATR]
-    fpx11, fpy11 = aux[A_FP + 0], aux[A_FP + 1]
-    fpx12, fpy12 = aux[A_FP + 2], aux[A_FP + 3]
-    fpx21, fpy21 = aux[A_FX + 2], aux[A_FY + 2]
-    fpx22, fpy22 = aux[A_FX + 3], aux[A_FY + 3]
-    out[S_U] = alt + v * r - gxl  # (11a)
-    out[S_V] = atr - u * r - gyl  # (11b)
-    out[S_R] = yaw_acceleration(
-        fpx11, fpx12, fpx21, fpx22, fpy11, fpy12, fpy21, fpy22, p[P_LF], p[P_LR], p[P_D], p[P_IZ]
-    )  # (2)
-    out[S_PSI] = r  # (4)
-    out[S_X] = u * cp - v * sp  # (6a)
-    out[S_Y] = u * sp + v * cp  # (6b)
-    z1dd, z2dd = vertical_accelerations(
-        z1, z1d, z2, z2d, gz, p[P_M1], m2, p[P_K1], p[P_K2], p[P_C1], p[P_C2]
-    )  # (7)
-    out[S_Z1] = z1d
-    out[S_Z1D] = z1dd
-    out[S_Z2] = z2d
-    out[S_Z2D] = z2dd
-    aux[A_H] = h
-    aux[A_PHI] = roll_angle(atr, m2, h, p[P_KPHI])  # (3)
-    aux[A_THETA] = pitch_angle(alt, m2, h, p[P_K2], p[P_LF], p[P_LR])  # (5)
-    beta, vv = body_slip(u, v)
-    aux[A_BODY_BETA] = beta
-    aux[A_SPEED] = vv
+    ds, ax = evaluate(
+        state[S_U],
+        state[S_V],
+        state[S_R],
+        state[S_PSI],
+        state[S_Z1],
+        state[S_Z1D],
+        state[S_Z2],
+        state[S_Z2D],
+        gx,
+        gy,
+        gz,
+        p,
+        aux[A_DELTA_NEXT],
+        aux[A_ALT_NEXT],
+        aux[A_ATR_NEXT],
+    )
+    for i in range(NSTATE):
+        out[i] = ds[i]
+    for i in range(NAUX):
+        aux[i] = ax[i]
