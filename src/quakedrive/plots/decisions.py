@@ -10,9 +10,12 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.ticker import NullFormatter  # noqa: E402
+from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter  # noqa: E402
 
 from quakedrive.fragility import INDICES, FragilityAnalysis  # noqa: E402
+
+#: unit of each index's median in panel titles
+UNITS = {"pga": " cm/s2", "pgv": " cm/s", "jma": "", "si": " cm/s"}
 
 LABELS = {
     "pga": "PGA (transverse) [cm/s2]",
@@ -88,22 +91,29 @@ def plot_fragility(
                 alpha=0.25,
                 label=f"{100 * band.level:.0f} % band (bootstrap over records)",
             )
-        ax.plot(grid, fit.probability(grid), color="C0", label=f"MLE fit ({fit.status})")
+        ax.plot(grid, fit.probability(grid), color="C0", label="MLE fit")
         c, r, n = binned_rates(x, failed, model, n_bins)
         ax.scatter(c, r, s=12 + 3 * np.sqrt(n), color="k", zorder=3, label="observed rate")
         if model == "lognormal":
             ax.set_xscale("log")
+            # plain numbers at 1-2-5 steps: a narrow log range would otherwise show one label
+            ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(ScalarFormatter())
             ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.03, 1.03)
         ax.set_xlabel(LABELS[name])
         ax.set_ylabel("P(failure)")
         med = f"{fit.median:.3g}" if fit.median is not None else "-"
         beta = f"{fit.beta:.2f}" if fit.beta is not None else "-"
-        ax.set_title(f"{name}: median {med}, beta {beta}", fontsize=9)
+        sd = "sigma" if model != "lognormal" else "beta"
+        status = "" if fit.status == "ok" else f" ({fit.status})"
+        ax.set_title(f"{name}: median {med}{UNITS[name]}, {sd} {beta}{status}", fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=7, loc="lower right")
+    # the legend below the panels, so that it never covers the data
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=3, frameon=False)
     fig.suptitle(f"Fragility: {analysis.criterion['label']}", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)
