@@ -101,3 +101,22 @@ def test_real_record_short_period_limit(records_dir, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["sa_cm_s2"][0] == pytest.approx(150.514, rel=0.03)
     assert out["sa_cm_s2"][1] > 1.5 * 150.514
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--damping", "1.5"], "parameter '--damping': damping ratio must be in (0, 1), got 1.5"),
+        (
+            ["--periods", "0.0001,1"],
+            "parameter '--periods': shortest period 0.0001 s is below dt/50 = 0.0002 s of this "
+            "record (dt 0.01 s)",
+        ),
+    ],
+)
+def test_bad_parameter_messages_name_the_option(text_record, capsys, extra, message):
+    # the library's checks (spectra.check_damping, check_min_period) speak of the CLI option
+    path, _, _ = text_record
+    rc = main(["spectrum", *_args(path), *extra])
+    err = capsys.readouterr().err
+    assert rc == 3 and message in err

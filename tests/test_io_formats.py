@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from quakedrive.errors import InputError, ParameterError
-from quakedrive.io import FORMATS, detect_format, get_format, peer_at2, read
+from quakedrive.io import FORMATS, detect_format, get_format, obspy_reader, peer_at2, read
 
 DATA = Path(__file__).parent / "data"
 G = 980.665
@@ -167,6 +167,27 @@ def test_text_requires_columns_and_units():
         read(DATA / "synthetic.txt", columns=["time", "NS", "EW", "UD"])
     with pytest.raises(InputError, match="unknown column name"):
         read(DATA / "synthetic.txt", columns=["time", "X", "EW", "UD"], units="g")
+
+
+def test_text_and_obspy_units_errors_name_the_units_key():
+    from quakedrive.io.obspy_reader import read_obspy
+    from quakedrive.io.text import read_text
+
+    path = DATA / "synthetic.txt"
+    cols = ["time", "NS", "EW", "UD"]
+    with pytest.raises(InputError, match="unknown units 'furlong'") as e:
+        read_text(path, columns=cols, units="furlong")
+    assert e.value.key == "units"
+    with pytest.raises(InputError, match="text file: units are required") as e:
+        read_text(path, columns=cols)
+    assert e.value.key == "units"
+    if obspy_reader.available():
+        with pytest.raises(InputError, match="unknown units 'furlong'") as e:
+            read_obspy(path, units="furlong")
+        assert e.value.key == "units"
+        with pytest.raises(InputError, match="format obspy: units are required") as e:
+            read_obspy(path)
+        assert e.value.key == "units"
 
 
 def test_text_non_uniform_time(tmp_path):

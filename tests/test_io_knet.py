@@ -57,6 +57,25 @@ def test_wrong_scale_factor_is_caught_by_max_acc(tmp_path):
     assert np.max(np.abs(gm["NS"])) == pytest.approx(4.0)
 
 
+def test_duration_errors_name_header_line_12(tmp_path):
+    # the K-NET header's 12th line is "Duration Time(s)"; the synthetic file has 16 samples
+    # at 100 Hz (0.16 s)
+    good = (DATA / "synthetic.NS").read_text()
+    assert good.splitlines()[11].startswith("Duration Time(s)")
+    line12 = good.splitlines()[11]
+    cases = {
+        "must be > 0": "0",
+        "not a whole number of samples": "0.155",
+        "16 samples but the header implies 15": "0.15",
+    }
+    for message, value in cases.items():
+        p = tmp_path / "dur.NS"
+        p.write_text(good.replace(line12, f"Duration Time(s)  {value}"))
+        with pytest.raises(InputError, match=message) as e:
+            read(p)
+        assert e.value.line == 12 and e.value.key == "Duration Time(s)"
+
+
 # -- real files -------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "name",

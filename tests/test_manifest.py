@@ -148,3 +148,21 @@ def test_example_manifest_on_the_shared_records(records_dir, tmp_path):
     # the example's own relative paths resolve too (this checkout sits next to ../shared)
     if (EXAMPLE.parent / "../../shared/records").resolve() == records_dir.resolve():
         assert len(load_manifest(EXAMPLE)) == 4
+
+
+@pytest.mark.parametrize("fmt", ["nied-tar", "knet", "jma-csv", "peer-at2", "text", "obspy"])
+def test_every_reader_name_is_a_known_format(tmp_path, fmt):
+    # the reader names of quakedrive.io's module table (docs/ARCHITECTURE.md), obspy included
+    p = _write(tmp_path, f'[[record]]\nname = "r"\nfiles = "a.txt"\nformat = "{fmt}"\n')
+    (entry,) = load_manifest(p)
+    assert entry.reader_options == {"format": fmt}
+
+
+@pytest.mark.parametrize("fmt", ["bogus", "kiknet", "KNET"])
+def test_unknown_format_names_the_readers(tmp_path, fmt):
+    # the manifest takes the reader names proper: aliases and other spellings are refused
+    p = _write(tmp_path, f'[[record]]\nname = "r"\nfiles = "a.txt"\nformat = "{fmt}"\n')
+    with pytest.raises(InputError, match=f"unknown reader '{fmt}'") as e:
+        load_manifest(p)
+    for name in ("nied-tar", "knet", "jma-csv", "peer-at2", "text", "obspy"):
+        assert name in str(e.value)

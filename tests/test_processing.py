@@ -212,3 +212,39 @@ def test_record_wrappers_log_steps():
     assert out["NS"].mean() == pytest.approx(0.0, abs=1e-12)
     assert out.metadata["processing"] == [{"step": "demean"}]
     assert "processing" not in gm.metadata  # the input is not changed
+
+
+def test_bandpass_warning_points_at_the_caller():
+    # every public entry point warns once, at the line of this file that called it (no lambda
+    # in between: the warning's frame must be this test's own)
+    dt = 0.02  # Nyquist 25 Hz: a 24 Hz corner is clipped to 22.5 Hz
+    gm = GroundMotion.from_arrays(dt, NS=np.random.default_rng(2).standard_normal(500))
+    match = "lowered to 0.9 x Nyquist = 22.5 Hz"
+    with pytest.warns(BandpassWarning, match=match) as rec1:
+        bandpass_design(dt, 0.2, 24.0)
+    with pytest.warns(BandpassWarning, match=match) as rec2:
+        bandpass(gm["NS"], dt, 0.2, 24.0)
+    with pytest.warns(BandpassWarning, match=match) as rec3:
+        bandpass_record(gm, 0.2, 24.0)
+    for rec in (rec1, rec2, rec3):
+        assert len(rec) == 1
+        assert rec[0].filename == __file__
+
+
+def test_record_wrappers_keep_component_metadata():
+    # resample_record and scale_to_pga replace the arrays only: azimuth and source stay
+    from quakedrive.records import Component
+
+    rng = np.random.default_rng(5)
+    comps = {
+        "H1": Component("H1", rng.standard_normal(400), 23.0, "a.AT2"),
+        "UD": Component("UD", rng.standard_normal(400), None, "b.AT2"),
+    }
+    gm = GroundMotion(dt=0.01, components=comps, sources=("a.AT2", "b.AT2"))
+    for out in (resample_record(gm, 0.02), scale_to_pga(gm, 50.0, "H1")[0]):
+        assert out.components["H1"].azimuth_deg == 23.0
+        assert out.components["H1"].source == "a.AT2"
+        assert out.components["UD"].azimuth_deg is None
+        assert out.components["UD"].source == "b.AT2"
+        assert out.sources == gm.sources
+        assert all(c.acc.flags.c_contiguous for c in out.components.values())

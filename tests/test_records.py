@@ -71,3 +71,31 @@ def test_merge_groups_components_and_checks_them():
 def test_error_messages_are_one_line():
     err = InputError("f.txt", "bad\nthing   here", line=3)
     assert str(err) == "f.txt:3: bad thing here"
+
+
+def test_check_acc_is_the_array_check_of_processing_intensity_and_spectra():
+    from quakedrive.errors import ParameterError
+    from quakedrive.intensity import pgv
+    from quakedrive.processing import demean
+    from quakedrive.records import check_acc
+    from quakedrive.spectra import response_spectrum
+
+    strided = np.arange(20.0)[::2]
+    a = check_acc(strided, 0.01)
+    assert a.dtype == np.float64 and a.flags.c_contiguous and np.array_equal(a, strided)
+    ok = np.ones(10)
+    assert check_acc(ok) is ok  # already float64 and contiguous: not copied
+    bad = {
+        "1-D acceleration array of >= 2 samples": (np.ones(1), 0.01),
+        "NaN or infinite": (np.array([0.0, np.nan, 1.0]), 0.01),
+    }
+    for message, (acc, dt) in bad.items():
+        for func in (check_acc, lambda x, d: demean(x), pgv, response_spectrum):
+            with pytest.raises(ParameterError, match=message) as err:
+                func(acc, dt)
+            assert err.value.name == "acc"
+    for dt in (0.0, -0.01, float("nan"), float("inf")):
+        for func in (check_acc, pgv, response_spectrum):
+            with pytest.raises(ParameterError, match="sampling interval must be > 0 s") as err:
+                func(ok, dt)
+            assert err.value.name == "dt"

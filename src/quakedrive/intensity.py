@@ -28,7 +28,7 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from quakedrive.errors import ParameterError
-from quakedrive.records import G_CM_S2, GroundMotion
+from quakedrive.records import G_CM_S2, GroundMotion, check_acc
 from quakedrive.spectra import sdof_peaks, sv_rotated
 
 __all__ = [
@@ -70,23 +70,12 @@ SI_DAMPING = 0.2
 SI_PERIOD_STEP = 0.05
 
 
-def _check(acc, dt, name="acc") -> np.ndarray:
-    a = np.asarray(acc, dtype=np.float64)
-    if a.ndim != 1 or a.size < 2:
-        raise ParameterError(name, "expected a 1-D acceleration array of >= 2 samples")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(name, "acceleration contains NaN or infinite values")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ParameterError("dt", f"sampling interval must be > 0 s, got {dt!r}")
-    return a
-
-
 # ---------------------------------------------------------------------------------------------
 # peaks and integrals
 # ---------------------------------------------------------------------------------------------
 def velocity(acc, dt: float) -> np.ndarray:
     """Ground velocity [cm/s] from acceleration [cm/s2] (trapezoid; exact for linear acc)."""
-    a = _check(acc, dt)
+    a = check_acc(acc, dt)
     v = np.empty_like(a)
     v[0] = 0.0
     np.cumsum(0.5 * dt * (a[1:] + a[:-1]), out=v[1:])
@@ -98,7 +87,7 @@ def displacement(acc, dt: float) -> np.ndarray:
 
     ``d_{k+1} = d_k + v_k dt + dt^2 (2 a_k + a_{k+1}) / 6``.
     """
-    a = _check(acc, dt)
+    a = check_acc(acc, dt)
     v = velocity(a, dt)
     inc = v[:-1] * dt + dt * dt * (2.0 * a[:-1] + a[1:]) / 6.0
     d = np.empty_like(a)
@@ -131,7 +120,7 @@ def _square_integral_steps(a: np.ndarray, dt: float) -> np.ndarray:
 
 def husid(acc, dt: float) -> np.ndarray:
     """Cumulative integral of a^2 [cm2/s3] at the samples (exact for a linear acc)."""
-    a = _check(acc, dt)
+    a = check_acc(acc, dt)
     h = np.empty_like(a)
     h[0] = 0.0
     np.cumsum(_square_integral_steps(a, dt), out=h[1:])
@@ -150,7 +139,7 @@ def arias_intensity(acc, dt: float) -> float:
 def cav(acc, dt: float) -> float:
     """Cumulative absolute velocity ``CAV = integral |a| dt`` [cm/s] (exact for a linear acc,
     zero crossings inside a sample interval included)."""
-    a = _check(acc, dt)
+    a = check_acc(acc, dt)
     a0 = a[:-1]
     a1 = a[1:]
     same = a0 * a1 >= 0.0
@@ -192,7 +181,7 @@ def significant_duration(acc, dt: float, start: float = 0.05, end: float = 0.95)
     cumulative ``integral a^2 dt`` reaches ``start`` and ``end`` of its total, and their
     difference (D5-95 by default).  Exact for an acceleration linear between samples.
     """
-    a = _check(acc, dt)
+    a = check_acc(acc, dt)
     if not (0.0 <= start < end <= 1.0):
         raise ParameterError("start/end", f"need 0 <= start < end <= 1, got {start}, {end}")
     h = husid(a, dt)
@@ -286,7 +275,7 @@ def jma_filtered(ns, ew, ud, dt: float) -> np.ndarray:
     The record is zero-padded to the next power of two of at least ``n + 10 s`` so that the
     filter's response does not wrap around; the padded tail is part of the output.
     """
-    arrs = [_check(c, dt, name) for c, name in ((ns, "ns"), (ew, "ew"), (ud, "ud"))]
+    arrs = [check_acc(c, dt, name) for c, name in ((ns, "ns"), (ew, "ew"), (ud, "ud"))]
     n = arrs[0].size
     if any(a.size != n for a in arrs):
         raise ParameterError("ns/ew/ud", "the three components differ in length")

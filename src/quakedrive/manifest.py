@@ -177,7 +177,7 @@ def _check_record(
             errors.append(f"{label}: [format] expected a reader name, got {fmt!r}")
         else:
             known = _known_formats()
-            if known and fmt not in known and fmt != "obspy":
+            if fmt not in known:
                 errors.append(
                     f"{label}: [format] unknown reader {fmt!r} (known: {', '.join(known)})"
                 )
@@ -228,17 +228,10 @@ def _check_record(
 
 
 def _known_formats() -> tuple[str, ...]:
-    """Reader names of quakedrive.io (empty while that package is not importable)."""
-    try:
-        from quakedrive.io import FORMATS
-    except Exception:  # io not available: do not check the name here, io.read will
-        return ()
-    try:
-        if isinstance(FORMATS, dict):
-            return tuple(FORMATS)
-        return tuple(getattr(f, "name", f[0] if isinstance(f, tuple) else str(f)) for f in FORMATS)
-    except Exception:
-        return ()
+    """Reader names of :data:`quakedrive.io.FORMATS` (the names proper, not their aliases)."""
+    from quakedrive.io import FORMATS
+
+    return tuple(f.name for f in FORMATS)
 
 
 def load_manifest(path: str | Path) -> list[RecordEntry]:

@@ -21,7 +21,7 @@ import numpy as np
 from scipy import signal
 
 from quakedrive.errors import ParameterError
-from quakedrive.records import Component, GroundMotion
+from quakedrive.records import GroundMotion, check_acc
 
 __all__ = [
     "demean",
@@ -47,15 +47,6 @@ class BandpassWarning(UserWarning):
     """The upper corner was lowered to 0.9 x Nyquist."""
 
 
-def _acc(acc, name: str = "acc") -> np.ndarray:
-    a = np.asarray(acc, dtype=np.float64)
-    if a.ndim != 1 or a.size < 2:
-        raise ParameterError(name, "expected a 1-D acceleration array of >= 2 samples")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(name, "acceleration contains NaN or infinite values")
-    return a
-
-
 def _dt(dt: float, name: str = "dt") -> float:
     try:
         d = float(dt)
@@ -77,13 +68,13 @@ def _log(gm: GroundMotion, step: dict) -> dict:
 # ---------------------------------------------------------------------------------------------
 def demean(acc) -> np.ndarray:
     """Remove the mean [cm/s2]."""
-    a = _acc(acc)
+    a = check_acc(acc)
     return a - a.mean()
 
 
 def detrend(acc) -> np.ndarray:
     """Remove the least-squares straight line (linear detrend) [cm/s2]."""
-    return signal.detrend(_acc(acc), type="linear")
+    return signal.detrend(check_acc(acc), type="linear")
 
 
 def taper(acc, fraction: float = 0.05) -> np.ndarray:
@@ -91,7 +82,7 @@ def taper(acc, fraction: float = 0.05) -> np.ndarray:
 
     ``fraction`` in [0, 0.5]; 0 leaves the record unchanged, 0.5 is a full Hann window.
     """
-    a = _acc(acc)
+    a = check_acc(acc)
     f = float(fraction)
     if not (math.isfinite(f) and 0.0 <= f <= 0.5):
         raise ParameterError("fraction", f"taper fraction per end must be in [0, 0.5], got {f}")
@@ -126,6 +117,12 @@ def bandpass_design(
         ``low_hz``, ``high_hz`` (as applied), ``high_hz_requested``, ``high_hz_clipped``, ``order``,
         ``zero_phase``, ``design_low_hz``, ``design_high_hz``.
     """
+    return _design(dt, low_hz, high_hz, order, zero_phase)
+
+
+def _design(dt, low_hz, high_hz, order, zero_phase) -> tuple[np.ndarray, dict]:
+    """:func:`bandpass_design`, called directly by the public functions: its warning points
+    (``stacklevel=3``) at the line that called the public function."""
     d = _dt(dt)
     fs = 1.0 / d
     nyq = 0.5 * fs
@@ -195,8 +192,8 @@ def bandpass(
     ParameterError
         If ``low_hz >= high_hz`` (after clipping) or a corner is not a positive number.
     """
-    a = _acc(acc)
-    sos, _ = bandpass_design(dt, low_hz, high_hz, order, zero_phase)
+    a = check_acc(acc)
+    sos, _ = _design(dt, low_hz, high_hz, order, zero_phase)
     if zero_phase:
         return signal.sosfiltfilt(sos, a)
     return signal.sosfilt(sos, a)
@@ -218,7 +215,7 @@ def resample(acc, dt: float, new_dt: float) -> tuple[np.ndarray, float]:
     dt : float
         Its sampling interval [s].
     """
-    a = _acc(acc)
+    a = check_acc(acc)
     d = _dt(dt)
     nd = _dt(new_dt, "new_dt")
     ratio = Fraction(d / nd).limit_denominator(1000)
@@ -246,8 +243,8 @@ def rotate(ns, ew, azimuth_deg: float) -> tuple[np.ndarray, np.ndarray]:
     azimuth_deg : float
         Road azimuth ``a``: bearing of +X, clockwise from north [deg].
     """
-    n = _acc(ns, "ns")
-    e = _acc(ew, "ew")
+    n = check_acc(ns, name="ns")
+    e = check_acc(ew, name="ew")
     if n.size != e.size:
         raise ParameterError("ew", "NS and EW differ in length")
     try:
@@ -270,7 +267,7 @@ def integrate(acc, dt: float) -> tuple[np.ndarray, np.ndarray]:
     ``d_{k+1} = d_k + dt v_k + dt^2 (2 a_k + a_{k+1}) / 6``.  No baseline correction."""
     from quakedrive.intensity import displacement, velocity
 
-    a = _acc(acc)
+    a = check_acc(acc)
     d = _dt(dt)
     return velocity(a, d), displacement(a, d)
 
@@ -306,15 +303,7 @@ def bandpass_record(
     zero_phase: bool = True,
 ) -> GroundMotion:
     """:func:`bandpass` of every component; the step logged says the corners as applied."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BandpassWarning)
-        sos, info = bandpass_design(gm.dt, low_hz, high_hz, order, zero_phase)
-    if info["high_hz_clipped"]:
-        warnings.warn(
-            f"band-pass upper corner {high_hz} Hz lowered to 0.9 x Nyquist = {info['high_hz']} Hz",
-            BandpassWarning,
-            stacklevel=2,
-        )
+    sos, info = _design(gm.dt, low_hz, high_hz, order, zero_phase)
     filt = signal.sosfiltfilt if zero_phase else signal.sosfilt
     return _apply(gm, lambda a: filt(sos, a), {"step": "bandpass", **info})
 
@@ -325,9 +314,8 @@ def resample_record(gm: GroundMotion, new_dt: float) -> GroundMotion:
     dt_used = gm.dt
     for n, c in gm.components.items():
         arrays[n], dt_used = resample(c.acc, gm.dt, new_dt)
-    comps = {n: replace(c, acc=np.ascontiguousarray(arrays[n])) for n, c in gm.components.items()}
     step = {"step": "resample", "dt_s": gm.dt, "new_dt_s": dt_used, "requested_dt_s": new_dt}
-    return replace(gm, components=comps, dt=dt_used, metadata=_log(gm, step))
+    return replace(gm.with_arrays(arrays, dt=dt_used), metadata=_log(gm, step))
 
 
 def rotate_record(gm: GroundMotion, azimuth_deg: float) -> tuple[np.ndarray, np.ndarray]:
@@ -369,9 +357,5 @@ def scale_to_pga(
     if peak == 0.0:
         raise ParameterError("component", f"component {component} is zero: cannot scale")
     factor = t / peak
-    comps = {
-        n: Component(c.name, c.acc * factor, c.azimuth_deg, c.source)
-        for n, c in gm.components.items()
-    }
     step = {"step": "scale", "component": component, "target_cm_s2": t, "factor": factor}
-    return replace(gm, components=comps, metadata=_log(gm, step)), factor
+    return _apply(gm, lambda a: a * factor, step), factor

@@ -11,13 +11,14 @@ and west, and readers flip their sign when they enter them as NS/EW.  ``UD`` is 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from datetime import datetime
 
 import numpy as np
 
-from quakedrive.errors import InputError
+from quakedrive.errors import InputError, ParameterError
 
 #: Order in which components are listed.
 COMPONENT_ORDER = ("NS", "EW", "UD", "H1", "H2")
@@ -255,6 +256,41 @@ def unit_factor(units: str) -> float:
     if u not in table:
         raise InputError(None, f"unknown acceleration unit {units!r}: expected g, m/s2 or cm/s2")
     return table[u]
+
+
+def check_acc(acc, dt: float | None = None, name: str = "acc") -> np.ndarray:
+    """Validate an acceleration array [cm/s2] (and a sampling interval [s]) given as arguments.
+
+    The one check that the array functions of ``processing``, ``intensity`` and ``spectra``
+    share.
+
+    Parameters
+    ----------
+    acc : array_like
+        Acceleration [cm/s2]: 1-D, at least 2 samples, all finite.
+    dt : float, optional
+        Sampling interval [s], > 0 and finite; not checked when None.
+    name : str
+        Parameter name for the message.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``acc`` as a C-contiguous float64 array (not copied when it already is one).
+
+    Raises
+    ------
+    ParameterError
+        A non-1-D or shorter array, a NaN or infinite sample, or a bad ``dt``.
+    """
+    a = np.ascontiguousarray(np.asarray(acc, dtype=np.float64))
+    if a.ndim != 1 or a.size < 2:
+        raise ParameterError(name, "expected a 1-D acceleration array of >= 2 samples")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(name, "acceleration contains NaN or infinite values")
+    if dt is not None and not (math.isfinite(dt) and dt > 0):
+        raise ParameterError("dt", f"sampling interval must be > 0 s, got {dt!r}")
+    return a
 
 
 def merge(motions: Iterable[GroundMotion]) -> GroundMotion:

@@ -36,6 +36,7 @@ import numba as nb
 import numpy as np
 
 from quakedrive.errors import ParameterError
+from quakedrive.records import check_acc
 
 __all__ = [
     "Spectrum",
@@ -44,6 +45,8 @@ __all__ = [
     "sdof_response",
     "default_periods",
     "check_periods",
+    "check_min_period",
+    "check_damping",
 ]
 
 #: default sub-steps per natural period (h <= T / 20)
@@ -128,22 +131,12 @@ def check_min_period(p: np.ndarray, dt: float, name: str = "periods") -> None:
         )
 
 
-def _check_damping(damping: float) -> float:
+def check_damping(damping: float, name: str = "damping") -> float:
+    """Validate a damping ratio: a finite number in (0, 1), else ParameterError."""
     z = float(damping)
     if not (math.isfinite(z) and 0.0 < z < 1.0):
-        raise ParameterError("damping", f"damping ratio must be in (0, 1), got {damping!r}")
+        raise ParameterError(name, f"damping ratio must be in (0, 1), got {damping!r}")
     return z
-
-
-def _check_acc(acc, dt: float) -> np.ndarray:
-    a = np.ascontiguousarray(np.asarray(acc, dtype=np.float64))
-    if a.ndim != 1 or a.size < 2:
-        raise ParameterError("acc", "expected a 1-D acceleration array of >= 2 samples")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError("acc", "acceleration contains NaN or infinite values")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ParameterError("dt", f"sampling interval must be > 0 s, got {dt!r}")
-    return a
 
 
 # ---------------------------------------------------------------------------------------------
@@ -404,9 +397,9 @@ def sdof_response(acc, dt: float, period: float, damping: float = 0.05):
     (u, v, a) : tuple of numpy.ndarray
         Relative displacement [cm], relative velocity [cm/s], absolute acceleration [cm/s2].
     """
-    a = _check_acc(acc, dt)
+    a = check_acc(acc, dt)
     p = check_periods([period], "period")[0]
-    z = _check_damping(damping)
+    z = check_damping(damping)
     u = np.empty_like(a)
     v = np.empty_like(a)
     aa = np.empty_like(a)
@@ -453,10 +446,10 @@ def sdof_peaks(
     members (a finer step is only more accurate), so a period's value may change by ~1e-5
     (relative) with the other periods of the call.
     """
-    a = _check_acc(acc, dt)
+    a = check_acc(acc, dt)
     p = check_periods(periods)
     check_min_period(p, dt)
-    z = _check_damping(damping)
+    z = check_damping(damping)
     if int(points_per_period) < 0:
         raise ParameterError("points_per_period", "must be >= 0")
     omegas = 2.0 * np.pi / p
@@ -614,13 +607,13 @@ def sv_rotated(
     The component at angle ``theta`` is ``acc1 cos(theta) + acc2 sin(theta)``; by linearity its
     relative velocity is ``v1 cos(theta) + v2 sin(theta)``.  Returns shape (n_periods, n_angles).
     """
-    a1 = _check_acc(acc1, dt)
-    a2 = _check_acc(acc2, dt)
+    a1 = check_acc(acc1, dt)
+    a2 = check_acc(acc2, dt)
     if a1.size != a2.size:
         raise ParameterError("acc2", "the two horizontal components differ in length")
     p = check_periods(periods)
     check_min_period(p, dt)
-    z = _check_damping(damping)
+    z = check_damping(damping)
     th = np.radians(np.atleast_1d(np.asarray(angles_deg, dtype=np.float64)))
     out = np.empty((p.size, th.size))
     _sv_rotated(

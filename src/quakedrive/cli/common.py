@@ -111,6 +111,29 @@ def stderr_progress_enabled() -> bool:
     return sys.stderr.isatty()
 
 
+def stderr_progress():
+    """The commands' rich progress bar: on stderr, transient, and off unless stderr is a terminal
+    (:func:`stderr_progress_enabled`).  Columns: description, bar, done/total, time elapsed."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=True,
+        disable=not stderr_progress_enabled(),
+    )
+
+
 def json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")(
         f

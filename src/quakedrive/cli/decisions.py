@@ -11,7 +11,7 @@ from quakedrive.cli.common import (
     emit_json,
     json_option,
     make_dir,
-    stderr_progress_enabled,
+    stderr_progress,
 )
 from quakedrive.errors import InputError, ParameterError
 
@@ -55,21 +55,6 @@ def _parse(criterion_text, window, reaction_time_s, lane_width_m):
 
     return parse_criterion(
         criterion_text, window=window, reaction_time_s=reaction_time_s, lane_width_m=lane_width_m
-    )
-
-
-def _stderr_progress():
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=True,
-        disable=not stderr_progress_enabled(),
     )
 
 
@@ -146,7 +131,7 @@ def fragility(
         raise ParameterError("--level", f"must be in (0, 1), got {level}")
     cols = ["record", *criteria.required_columns(crit)] + [frag.INDICES[n][0] for n in indices]
     df = criteria.read_results(results, cols)
-    with _stderr_progress() as progress:
+    with stderr_progress() as progress:
         task = progress.add_task("fragility fits", total=len(indices))
         result = frag.analyse(
             df,

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import click
 
 from quakedrive.cli.common import (
@@ -14,11 +12,6 @@ from quakedrive.cli.common import (
     record_options,
 )
 from quakedrive.errors import ParameterError
-
-#: Shortest period accepted, as a fraction of the record's dt: the oscillator is sub-stepped to
-#: T/20, so T = dt/50 already costs 1000 sub-steps per sample (and lies 25 times above Nyquist,
-#: where SA equals PGA); T = 1e-9 s would take hours.
-MIN_PERIOD_PER_DT = 1.0 / 50.0
 
 
 def parse_periods(text: str | None):
@@ -41,12 +34,6 @@ def parse_periods(text: str | None):
     if not values:
         raise ParameterError("--periods", "no periods given")
     return check_periods(np.array(values), "--periods")
-
-
-def _check_damping(damping: float) -> float:
-    if not (math.isfinite(damping) and 0.0 < damping < 1.0):
-        raise ParameterError("--damping", f"damping ratio must be in (0, 1), got {damping}")
-    return damping
 
 
 def _plot(spec, path: str, title: str) -> None:
@@ -107,19 +94,13 @@ def spectrum(files, component, damping, periods, plot_path, as_json, **reader_op
           --component EW --damping 0.05 --periods 0.1,0.2,0.5,1,2 --json
       quakedrive spectrum AA06EA01.csv --plot yonago_ns.png
     """
-    from quakedrive.spectra import response_spectrum
+    from quakedrive.spectra import check_damping, check_min_period, response_spectrum
 
-    _check_damping(damping)
+    check_damping(damping, "--damping")
     grid = parse_periods(periods)
     check_figure_path(plot_path, "--plot")
     gm = read_record(files, **reader_opts)
-    t_min = gm.dt * MIN_PERIOD_PER_DT
-    if grid.min() < t_min:
-        raise ParameterError(
-            "--periods",
-            f"shortest period {grid.min():g} s is below dt/50 = {t_min:g} s of this record "
-            f"(dt {gm.dt:g} s): far above Nyquist, and too many sub-steps",
-        )
+    check_min_period(grid, gm.dt, "--periods")
     if component is None:
         hor = gm.horizontals()
         component = hor[0] if hor else gm.names[0]

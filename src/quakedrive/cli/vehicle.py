@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import click
@@ -18,6 +17,7 @@ from quakedrive.cli.common import (
     parse_band,
     read_record,
     record_options,
+    stderr_progress,
 )
 from quakedrive.errors import InputError, ParameterError
 
@@ -39,20 +39,6 @@ def _console():
     from rich.console import Console
 
     return Console()
-
-
-def _progress():
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    return Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        console=Console(stderr=True),
-        transient=True,
-        disable=not sys.stderr.isatty(),
-    )
 
 
 def _positive(name: str, value: float) -> float:
@@ -184,7 +170,7 @@ def harmonic(freqs, amplitude, speed, vehicle, plot, as_json):
     _positive("--speed", speed)
     check_figure_path(plot, "--plot")
     car = _vehicle(vehicle)
-    with _progress() as prog:
+    with stderr_progress() as prog:
         task = prog.add_task("harmonic runs", total=f.size)
         df = harmonic_response(car, speed, f, amplitude, progress=lambda: prog.advance(task))
     lin = bicycle_frequency_response(car, speed, f)

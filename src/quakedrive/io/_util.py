@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from quakedrive.errors import InputError
+from quakedrive.records import unit_factor
 
 #: Largest record file read [bytes]; strong-motion text files are a few MB.
 MAX_FILE_BYTES = 256 * 1024 * 1024
@@ -100,6 +101,35 @@ def decode(source: str, raw: bytes, encodings: tuple[str, ...] = ENCODINGS) -> s
         " text: expected an ASCII/UTF-8 (or Shift-JIS for JMA) record",
         line=line,
     )
+
+
+def read_text(
+    path: str | Path, content: bytes | None, encodings: tuple[str, ...] = ENCODINGS
+) -> str:
+    """The decoded text of a record file: ``content`` when the bytes are already in memory
+    (from :func:`quakedrive.io.read` or a bundle), else the file read with :func:`read_bytes`."""
+    raw = read_bytes(path) if content is None else content
+    return decode(str(path), raw, encodings)
+
+
+def units_factor(source: str, units: str | None, what: str) -> float:
+    """Factor to cm/s2 of a reader's required ``units`` option (``what`` names the format).
+
+    Raises
+    ------
+    InputError
+        ``units`` missing or unknown (``key="units"``).
+    """
+    if units is None:
+        raise InputError(
+            source, f"{what}: units are required (units=g, m/s2 or cm/s2)", key="units"
+        )
+    try:
+        return unit_factor(units)
+    except InputError:
+        raise InputError(
+            source, f"unknown units {units!r}: expected g, m/s2 or cm/s2", key="units"
+        ) from None
 
 
 def _enc_name(enc: str) -> str:

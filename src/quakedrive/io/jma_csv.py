@@ -69,8 +69,7 @@ def read_jma_csv(path: str | Path, *, content: bytes | None = None) -> GroundMot
         non-numeric or non-finite values, header without data.
     """
     src = str(path)
-    raw = _util.read_bytes(path) if content is None else content
-    text = _util.decode(src, raw, ("utf-8", "cp932"))
+    text = _util.read_text(path, content, ("utf-8", "cp932"))
     lines = _util.data_lines(text)
 
     hdr: dict[str, tuple[str, int]] = {}

@@ -117,8 +117,7 @@ def read_knet(
         values, truncated data.
     """
     src = str(path)
-    raw = _util.read_bytes(path) if content is None else content
-    text = _util.decode(src, raw, ("utf-8", "cp932"))
+    text = _util.read_text(path, content, ("utf-8", "cp932"))
     lines = _util.data_lines(text)
     hdr = _parse_header(src, lines)
 
@@ -128,7 +127,12 @@ def read_knet(
     freq = _freq(src, hdr["Sampling Freq(Hz)"])
     duration = _number(src, hdr, "Duration Time(s)")
     if not duration > 0:
-        raise InputError(src, f"duration {duration} s must be > 0", line=12, key="Duration Time(s)")
+        raise InputError(
+            src,
+            f"duration {duration} s must be > 0",
+            line=_line_of("Duration Time(s)"),
+            key="Duration Time(s)",
+        )
     npts_f = duration * freq
     npts = int(round(npts_f))
     if abs(npts_f - npts) > 1e-6 * max(1.0, npts_f):
@@ -136,7 +140,7 @@ def read_knet(
             src,
             f"Duration Time {duration} s x Sampling Freq {freq} Hz is not a whole number "
             "of samples",
-            line=12,
+            line=_line_of("Duration Time(s)"),
             key="Duration Time(s)",
         )
     scale, scale_text = _scale(src, hdr["Scale Factor"])
@@ -179,7 +183,7 @@ def read_knet(
             src,
             f"{n} samples but the header implies {npts} "
             f"(Duration Time {duration:g} s x {freq:g} Hz)",
-            line=12,
+            line=_line_of("Duration Time(s)"),
             key="Duration Time(s)",
         )
     if np.any(counts_raw != np.round(counts_raw)):
@@ -202,7 +206,7 @@ def read_knet(
                 f"the samples x Scale Factor {scale_text} peak at {peak:.4g} gal but the header's "
                 f"Max. Acc. is {max_text} gal: wrong scale factor? "
                 "(check_max_acc=False skips this check)",
-                line=14,
+                line=_line_of("Scale Factor"),
                 key="Scale Factor",
             )
 

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from quakedrive.errors import InputError
-from quakedrive.records import STANDARD_AZIMUTH, Component, GroundMotion, Station, unit_factor
+from quakedrive.io import _util
+from quakedrive.records import STANDARD_AZIMUTH, Component, GroundMotion, Station
 
 NAME = "obspy"
 DESCRIPTION = "anything obspy.read reads (needs units=; optional: pip install obspy)"
@@ -56,16 +57,7 @@ def read_obspy(
         raise InputError(
             src, "format 'obspy' needs ObsPy, which is not installed (pip install obspy)"
         )
-    if units is None:
-        raise InputError(
-            src, "format obspy: units are required (units=g, m/s2 or cm/s2)", key="units"
-        )
-    try:
-        factor = unit_factor(units)
-    except InputError:
-        raise InputError(
-            src, f"unknown units {units!r}: expected g, m/s2 or cm/s2", key="units"
-        ) from None
+    factor = _util.units_factor(src, units, "format obspy")
     import obspy
 
     try:

@@ -131,8 +131,7 @@ def read_peer_at2(path: str | Path, *, content: bytes | None = None) -> GroundMo
         header nor the file name gives, or header and file name that disagree.
     """
     src = str(path)
-    raw = _util.read_bytes(path) if content is None else content
-    text = _util.decode(src, raw, ("utf-8",))
+    text = _util.read_text(path, content, ("utf-8",))
     lines = _util.data_lines(text)
     if len(lines) < 4:
         raise InputError(src, "PEER header ends early: expected 4 header lines", line=len(lines))

@@ -16,7 +16,7 @@ import numpy as np
 
 from quakedrive.errors import InputError
 from quakedrive.io import _util
-from quakedrive.records import STANDARD_AZIMUTH, Component, GroundMotion, unit_factor
+from quakedrive.records import STANDARD_AZIMUTH, Component, GroundMotion
 
 NAME = "text"
 DESCRIPTION = "plain text/CSV columns (needs columns=, units=, and dt= without a time column)"
@@ -108,19 +108,11 @@ def read_text(
         raise InputError(src, f"a column is named twice in {','.join(cols)}", key="columns")
     if not any(c in ("NS", "EW", "UD") for c in named):
         raise InputError(src, "columns name no component (NS, EW or UD)", key="columns")
-    if units is None:
-        raise InputError(src, "text file: units are required (units=g, m/s2 or cm/s2)", key="units")
-    try:
-        factor = unit_factor(units)
-    except InputError:
-        raise InputError(
-            src, f"unknown units {units!r}: expected g, m/s2 or cm/s2", key="units"
-        ) from None
+    factor = _util.units_factor(src, units, "text file")
     if dt is not None and not (np.isfinite(dt) and dt > 0):
         raise InputError(src, f"dt must be > 0 s, got {dt!r}", key="dt")
 
-    raw = _util.read_bytes(path) if content is None else content
-    text = _util.decode(src, raw, ("utf-8",))
+    text = _util.read_text(path, content, ("utf-8",))
     all_lines = text.splitlines()
     numbered = [
         (i + 1, ln)
