@@ -336,6 +336,41 @@ def test_failed_rows_fill_the_schema(tmp_path):
     assert back["max_yaw_rate_rad_s"].isna().all()
 
 
+def test_run_task_rows_are_their_cases_one_by_one(tmp_path):
+    """Each row of a levels x speeds task (in process, no Dask) is its own case: the same
+    numbers as a one-case simulate_batch run of that (pga, speed) on the prepared motion."""
+    from quakedrive.io import read
+    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.sweep.runner import run_task
+
+    levels, speeds = (120.0, 250.0, 380.0), (60.0, 110.0)
+    spec = load_spec(make_spec(tmp_path, n_records=1, pga=levels, speeds=speeds))
+    (task,) = enumerate_tasks(spec)
+    df = run_task(task)
+    assert (df.status != "failed").all()
+    assert df.case_id.tolist() == [c.case_id for c in task.cases]
+    gm = read(
+        tmp_path / "data" / "st00.txt",
+        format="text",
+        columns=["NS", "EW", "UD"],
+        units="cm/s2",
+        dt=DT,
+    )
+    motion = prepare(gm, transverse="NS", band=(0.2, 10.0))
+    for (_, row), (p, v) in zip(df.iterrows(), itertools.product(levels, speeds), strict=True):
+        assert (row.pga_target_cm_s2, row.speed_kmh) == (p, v)
+        one = simulate_batch(motion, pgas_cm_s2=[p], speeds_kmh=[v]).iloc[0]
+        np.testing.assert_allclose(row.pga_transverse_cm_s2, p, rtol=1e-12)
+        for col in (
+            "scale",
+            "pgv_transverse_cm_s",
+            "max_lateral_velocity_m_s",
+            "max_yaw_rate_rad_s",
+            "max_lateral_displacement_m",
+        ):
+            np.testing.assert_allclose(row[col], one[col], rtol=1e-10, atol=0, err_msg=col)
+
+
 # -- orchestration on a LocalCluster ---------------------------------------------------------
 def test_sweep_rows_equal_the_product_and_resume_does_nothing(tmp_path, client):
     spec_path = make_spec(tmp_path, n_records=3, pga=(100, 200), speeds=(80, 100, 120))

@@ -304,27 +304,10 @@ def harmonic_input(
 
 def _road_motion(dt: float, y: np.ndarray, name: str):
     """A RoadMotion with transverse ``y`` [cm/s2] and still x, z (no filtering, no scaling)."""
-    from quakedrive import simulate as sim
+    from quakedrive.simulate import RoadMotion
 
     zeros = np.zeros_like(y)
-    try:
-        return sim.RoadMotion(
-            dt=dt,
-            x=zeros,
-            y=y,
-            z=zeros.copy(),
-            azimuth_deg=90.0,
-            scale=1.0,
-            name=name,
-            pga_transverse_cm_s2=float(np.max(np.abs(y))),
-            pgv_transverse_cm_s=float("nan"),
-            jma_intensity=float("nan"),
-        )
-    except TypeError:  # a RoadMotion with other fields: go through prepare without filtering
-        from quakedrive.records import GroundMotion
-
-        gm = GroundMotion.from_arrays(dt, NS=y, EW=zeros, UD=zeros.copy())
-        return sim.prepare(gm, pga=None, transverse="NS", band=None)
+    return RoadMotion(dt=dt, x=zeros, y=y, z=zeros.copy(), name=name)
 
 
 def harmonic_response(

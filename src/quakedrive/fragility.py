@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, special
 
+from quakedrive.criteria import check_columns
 from quakedrive.errors import InputError, ParameterError
 
 #: index name -> (column, unit, model)
@@ -62,8 +63,7 @@ def index_values(df: pd.DataFrame, index: str, source=None) -> np.ndarray:
     """The values of ``index`` per case (cm/s2, cm/s or JMA intensity), checked finite and,
     for the lognormal indices, > 0."""
     col, _, model = INDICES[index]
-    if col not in df.columns:
-        raise InputError(source, "missing column of the sweep results table", key=col)
+    check_columns(df, [col], source)
     try:
         x = df[col].to_numpy(dtype=float)
     except (TypeError, ValueError):

@@ -298,10 +298,7 @@ def prepare(
         azimuth_deg=a,
         scale=f,
         name=name,
-        pga_transverse_cm_s2=float(np.max(np.abs(y))),
-        pgv_transverse_cm_s=pgv(y, dt),
-        jma_intensity=_jma(x, y, z, dt),
-    )
+    )  # PGA, PGV and JMA intensity of the arrays as applied: RoadMotion computes them
 
 
 def _north_east(gm, a: float, src):
@@ -386,9 +383,14 @@ def _options(vehicle, opts: dict) -> tuple[Vehicle, float, float, int, float]:
 MAX_SPEED_KMH = 400.0
 
 
+def _finite_numbers(name: str, values) -> np.ndarray:
+    """``values`` (a number or a sequence) as a 1-D float array, each checked finite."""
+    s = np.atleast_1d(np.asarray(values, dtype=object))
+    return np.array([_finite_number(name, v) for v in s], dtype=float)
+
+
 def _speeds(speeds_kmh) -> np.ndarray:
-    s = np.atleast_1d(np.asarray(speeds_kmh, dtype=object))
-    out = np.array([_finite_number("speed_kmh", v) for v in s], dtype=float)
+    out = _finite_numbers("speed_kmh", speeds_kmh)
     if out.size == 0:
         raise ParameterError("speeds_kmh", "give at least one speed")
     if np.any(out <= 0):
@@ -401,8 +403,7 @@ def _speeds(speeds_kmh) -> np.ndarray:
 
 
 def _scales(scales) -> np.ndarray:
-    s = np.atleast_1d(np.asarray(scales, dtype=object))
-    out = np.array([_finite_number("scales", v) for v in s], dtype=float)
+    out = _finite_numbers("scales", scales)
     if out.size == 0:
         raise ParameterError("scales", "give at least one scale")
     return out
@@ -562,7 +563,8 @@ def simulate_batch(
     Returns
     -------
     pandas.DataFrame
-        One row per case with the summary columns of docs/ARCHITECTURE.md.
+        One row per case with the summary columns of docs/ARCHITECTURE.md, scale-major: every
+        speed of the first scale, then of the next (callers rely on this order).
     """
     s, v = _cases(motion, scales, speeds_kmh, pgas_cm_s2)
     veh, dt_sim, tol, maxit, env_dt = _options(vehicle, opts)

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from quakedrive.errors import ParameterError, QuakedriveError
+from quakedrive.errors import ParameterError
 
 DEFAULT_PGA_LEVELS = tuple(float(x) for x in np.linspace(100.0, 1000.0, 10))  #: [cm/s2]
 DEFAULT_SPEEDS = (100.0, 120.0)  #: [km/h]
@@ -64,21 +64,6 @@ ROLES = {
     "sct": ("sct", "mexico"),
     "chiba": ("chiba",),
 }
-
-
-class MissingComponentError(QuakedriveError):
-    """A part of quakedrive that the study needs is not installed / not yet written."""
-
-
-def _need(module: str):
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as err:
-        raise MissingComponentError(
-            f"the paper study needs {module} ({err.name} is missing): that part is not available"
-        ) from None
 
 
 @dataclass
@@ -654,7 +639,9 @@ def _progress(enabled: bool):
 
 
 def _si(acc: np.ndarray, dt: float) -> float:
-    return float(_need("quakedrive.intensity").si_value(acc, dt))
+    from quakedrive.intensity import si_value
+
+    return float(si_value(acc, dt))
 
 
 def run_paper(
@@ -709,9 +696,8 @@ def run_paper(
     dict
         The summary (also written to ``out_dir/summary.json``).
     """
-    sim = _need("quakedrive.simulate")
-    analysis = _need("quakedrive.analysis")
-    spectra = _need("quakedrive.spectra")
+    from quakedrive import analysis, spectra
+    from quakedrive import simulate as sim
     from quakedrive.plots import paper as plots
 
     levels = _positive_list("pga_levels", pga_levels)

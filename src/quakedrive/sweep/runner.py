@@ -135,35 +135,25 @@ def run_task(task: Task) -> pd.DataFrame:
 
     rows = _base_rows(task, station)
     azimuth = float(getattr(motion, "azimuth_deg", np.nan))
+    # simulate_batch returns its cases scale-major, the order of task.cases (levels x speeds);
+    # each row is still checked to be its case's before it is taken
     recs = res.to_dict("records")
-    used = [False] * len(recs)
-    for row, case in zip(rows, task.cases, strict=True):
+    for i, (row, case) in enumerate(zip(rows, task.cases, strict=True)):
         f = 1.0 if case.pga_cm_s2 is None else case.pga_cm_s2 / pga0
-        j = next(
-            (
-                k
-                for k, r in enumerate(recs)
-                if not used[k]
-                and math.isclose(float(r["scale"]), f, rel_tol=1e-9)
-                and math.isclose(float(r["speed_kmh"]), case.speed_kmh, rel_tol=1e-12)
-            ),
-            None,
-        )
-        if j is None:
+        rec = recs[i] if i < len(recs) else None
+        if not (
+            rec is not None
+            and math.isclose(float(rec["scale"]), f, rel_tol=1e-9)
+            and math.isclose(float(rec["speed_kmh"]), case.speed_kmh, rel_tol=1e-12)
+        ):
             row.update(status=FAILED, message="simulate_batch returned no row for this case")
             continue
-        used[j] = True
-        out = dict(recs[j])
+        out = dict(rec)
         out.pop("vehicle", None)
-        row.update(out)
+        row.update(out)  # pga_transverse_cm_s2, pgv_transverse_cm_s: the motion's times |f|
         row["azimuth_deg"] = azimuth
         row["scale"] = f
         row["pgd_transverse_cm"] = f * ims["pgd_transverse_cm"]
         row["si_cm_s"] = f * ims["si_cm_s"]
         row["arias_m_s"] = f * f * ims["arias_m_s"]
-        for k, v in (
-            ("pga_transverse_cm_s2", f * pga0),
-            ("pgv_transverse_cm_s", f * ims["pgv_transverse_cm_s"]),
-        ):
-            row.setdefault(k, v)
     return pd.DataFrame(rows)
