@@ -2,7 +2,7 @@
 
 Baseline: :func:`quakedrive.reference.simulate_reference` (scipy ``solve_ivp`` RK45,
 rtol 1e-6, pure-Python right-hand side with the same algebraic loops), one case.
-Contender: :func:`quakedrive.simulate.simulate_batch` with 1, 100 and 1000 cases
+Contender: :func:`quakedrive.simulation.simulate_batch` with 1, 100 and 1000 cases
 (scale, speed) on the same record, on ONE core (``numba.set_num_threads(1)``), then on all.
 
 Times are CPU times of this process (``time.process_time``) for the baseline and the one-core
@@ -34,7 +34,7 @@ import numba
 import numpy as np
 
 import quakedrive as qd
-from quakedrive.simulate import RoadMotion, prepare, simulate_batch
+from quakedrive.simulation import RoadMotion, prepare, simulate_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDS = Path(os.environ.get("QUAKEDRIVE_RECORDS", ROOT.parent / "shared" / "records"))

@@ -57,7 +57,7 @@ def _warm(n: int = 200) -> int:
     import numba
 
     from quakedrive.records import GroundMotion
-    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.simulation import prepare, simulate_batch
 
     numba.set_num_threads(1)
     a = np.sin(np.arange(n) * 0.1) * 50.0
@@ -71,7 +71,7 @@ def baselines(spec) -> tuple[float, float]:
     import numba
 
     from quakedrive.io import read
-    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.simulation import prepare, simulate_batch
     from quakedrive.sweep import enumerate_tasks, run_task
 
     numba.set_num_threads(1)

@@ -177,7 +177,7 @@ def test_simulator_low_frequency_ratio_equals_the_closed_form(speed):
 
 
 def test_simulator_vertical_response_matches_eq7():
-    from quakedrive.simulate import RoadMotion, simulate
+    from quakedrive.simulation import RoadMotion, simulate
 
     for f in (0.8, 1.2, 3.0):
         dt, zdd, n_fit = harmonic_input(f, 100.0, settle_s=6.0)

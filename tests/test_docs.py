@@ -267,8 +267,8 @@ def test_docs_do_not_point_outside_the_clone(doc):
 
 
 def _summary_keys() -> list[str]:
-    """The keys of the summary row ``simulate._summary_row`` returns, read from its source."""
-    tree = ast.parse((SRC / "simulate.py").read_text(encoding="utf-8"))
+    """The keys of the summary row ``simulation._summary_row`` returns, read from its source."""
+    tree = ast.parse((SRC / "simulation.py").read_text(encoding="utf-8"))
     fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_summary_row")
     ret = [n for n in ast.walk(fn) if isinstance(n, ast.Return)][-1]
     assert isinstance(ret.value, ast.Dict)
@@ -276,7 +276,7 @@ def _summary_keys() -> list[str]:
 
 
 def _event_types() -> set[str]:
-    tree = ast.parse((SRC / "simulate.py").read_text(encoding="utf-8"))
+    tree = ast.parse((SRC / "simulation.py").read_text(encoding="utf-8"))
     fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_events")
     types = set()
     for d in ast.walk(fn):

@@ -15,7 +15,7 @@ import pytest
 
 import quakedrive.model as M
 from quakedrive import tyre
-from quakedrive.simulate import RoadMotion, simulate
+from quakedrive.simulation import RoadMotion, simulate
 from quakedrive.vehicle import Vehicle, get_vehicle
 
 A1, A2, A3, A4 = -0.0005, 1.2, 6256.0, 612.0

@@ -28,7 +28,7 @@ import pytest
 
 from quakedrive import model as M
 from quakedrive import tyre
-from quakedrive.simulate import RoadMotion, simulate, simulate_batch
+from quakedrive.simulation import RoadMotion, simulate, simulate_batch
 from quakedrive.vehicle import Tyre, Vehicle
 
 G = 9.80665

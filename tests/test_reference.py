@@ -189,7 +189,7 @@ def test_huge_input_is_a_spin_out_with_finite_values():
     events = {(e["type"], e["tyre"]): e["time_s"] for e in json.loads(summary["events"])}
     assert ("spin-out", None) in events and ("saturation", "11") in events
     # the compiled simulator sees the same events at the same times (to a sample or two)
-    sim = pytest.importorskip("quakedrive.simulate")
+    sim = pytest.importorskip("quakedrive.simulation")
     res = sim.simulate(sim.RoadMotion(dt=dt, x=0 * y, y=y, z=0 * y), "compact", 100.0)
     assert res.status == "spin-out"
     sim_events = {(e["type"], e["tyre"]): e["time_s"] for e in res.events}
@@ -238,7 +238,7 @@ HISTORY_KEYS = ("u", "v", "r", "psi", "Y", "zeta1", "zeta2", "delta", "a_tr", "W
 
 
 def _compare_with_simulator(motion, speed_kmh=100.0):
-    simulate = pytest.importorskip("quakedrive.simulate").simulate
+    simulate = pytest.importorskip("quakedrive.simulation").simulate
     res = simulate(motion, vehicle="compact", speed_kmh=speed_kmh)
     nsub = int(round(motion.dt / res.summary()["dt_sim_s"]))
     # the kernel monitors its maxima at every sub-step: evaluate the reference on that grid
@@ -266,7 +266,7 @@ def _compare_with_simulator(motion, speed_kmh=100.0):
 
 
 def test_simulator_agrees_with_the_reference_on_a_synthetic_motion():
-    simulate_mod = pytest.importorskip("quakedrive.simulate")
+    simulate_mod = pytest.importorskip("quakedrive.simulation")
     from scipy import signal
 
     rng = np.random.default_rng(20020101)
@@ -287,7 +287,7 @@ def test_simulator_agrees_with_the_reference_on_kobe(records_dir):
 
     import quakedrive as qd
 
-    simulate_mod = pytest.importorskip("quakedrive.simulate")
+    simulate_mod = pytest.importorskip("quakedrive.simulation")
     folder = records_dir / "01_kobe_1995_JMA_Kobe"
     gm = qd.read(*(folder / f"RSN1106_KOBE_KJM{c}.AT2" for c in ("000", "090", "-UP")))
     motion = simulate_mod.prepare(gm, pga=400.0, transverse="NS")
@@ -299,7 +299,7 @@ def test_simulator_agrees_with_the_reference_on_kobe(records_dir):
 
 def test_simulator_agrees_with_the_reference_with_the_other_options():
     # the paper's printed load transfer (relative accelerations, eq. 13) and a driving slip ratio
-    sim = pytest.importorskip("quakedrive.simulate")
+    sim = pytest.importorskip("quakedrive.simulation")
     dt, y = _pulse(duration=6.0, amp=300.0, f=0.9)
     motion = sim.RoadMotion(dt=dt, x=0.5 * np.roll(y, 50), y=y, z=0.3 * np.roll(y, 20))
     opts = {"load_transfer": "relative", "slip_ratio": 0.01}

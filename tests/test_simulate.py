@@ -14,7 +14,7 @@ from scipy.signal import butter, sosfiltfilt
 import quakedrive as qd
 from quakedrive.errors import InputError, ParameterError
 from quakedrive.records import GroundMotion
-from quakedrive.simulate import HISTORY_VARIABLES, RoadMotion, prepare, simulate, simulate_batch
+from quakedrive.simulation import HISTORY_VARIABLES, RoadMotion, prepare, simulate, simulate_batch
 
 G = 9.80665
 V0 = 100 / 3.6

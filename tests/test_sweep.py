@@ -340,7 +340,7 @@ def test_run_task_rows_are_their_cases_one_by_one(tmp_path):
     """Each row of a levels x speeds task (in process, no Dask) is its own case: the same
     numbers as a one-case simulate_batch run of that (pga, speed) on the prepared motion."""
     from quakedrive.io import read
-    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.simulation import prepare, simulate_batch
     from quakedrive.sweep.runner import run_task
 
     levels, speeds = (120.0, 250.0, 380.0), (60.0, 110.0)
@@ -474,7 +474,7 @@ def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path, client):
 def test_results_equal_simulate_batch_run_directly(tmp_path, client):
     from quakedrive import intensity
     from quakedrive.io import read
-    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.simulation import prepare, simulate_batch
 
     levels, speeds, azimuths = (150.0, 400.0), (100.0, 120.0), (30.0, 90.0)
     spec = load_spec(
@@ -528,7 +528,7 @@ def test_results_equal_simulate_batch_run_directly(tmp_path, client):
 
 def test_unscaled_records_and_a_failing_record(tmp_path, client):
     from quakedrive.io import read
-    from quakedrive.simulate import prepare
+    from quakedrive.simulation import prepare
 
     spec_path = make_spec(tmp_path, n_records=2, pga=(1.0,), speeds=(100.0,))
     text = spec_path.read_text().replace("pga_cm_s2 = [1.0]\n", "")
@@ -633,7 +633,7 @@ def test_real_records_through_a_manifest(tmp_path, client, records_dir):
 
 def test_vehicle_toml_files_are_a_sweep_dimension(tmp_path, client):
     from quakedrive.io import read
-    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.simulation import prepare, simulate_batch
 
     (tmp_path / "heavy.toml").write_text('name = "heavy"\nm2 = 1600.0\niz = 950.0\n')
     spec_path = make_spec(tmp_path, n_records=1, pga=(300.0,), speeds=(100.0,))

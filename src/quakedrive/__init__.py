@@ -33,21 +33,21 @@ def read(*paths, **options) -> GroundMotion:
 
 
 def prepare(gm, **kwargs):
-    """The motion in road axes as applied (see :func:`quakedrive.simulate.prepare`)."""
-    from quakedrive.simulate import prepare as _prepare
+    """The motion in road axes as applied (see :func:`quakedrive.simulation.prepare`)."""
+    from quakedrive.simulation import prepare as _prepare
 
     return _prepare(gm, **kwargs)
 
 
 def simulate(motion, **kwargs):
-    """One run of the vehicle model (see :func:`quakedrive.simulate.simulate`)."""
-    from quakedrive.simulate import simulate as _simulate
+    """One run of the vehicle model (see :func:`quakedrive.simulation.simulate`)."""
+    from quakedrive.simulation import simulate as _simulate
 
     return _simulate(motion, **kwargs)
 
 
 def simulate_batch(motion, **kwargs):
-    """Many cases in one compiled kernel (see :func:`quakedrive.simulate.simulate_batch`)."""
-    from quakedrive.simulate import simulate_batch as _simulate_batch
+    """Many cases in one compiled kernel (see :func:`quakedrive.simulation.simulate_batch`)."""
+    from quakedrive.simulation import simulate_batch as _simulate_batch
 
     return _simulate_batch(motion, **kwargs)

@@ -304,7 +304,7 @@ def harmonic_input(
 
 def _road_motion(dt: float, y: np.ndarray, name: str):
     """A RoadMotion with transverse ``y`` [cm/s2] and still x, z (no filtering, no scaling)."""
-    from quakedrive.simulate import RoadMotion
+    from quakedrive.simulation import RoadMotion
 
     zeros = np.zeros_like(y)
     return RoadMotion(dt=dt, x=zeros, y=y, z=zeros.copy(), name=name)
@@ -320,7 +320,7 @@ def harmonic_response(
 ) -> pd.DataFrame:
     """Amplitude ratio and phase delay of a_TR against harmonic transverse ground acceleration.
 
-    For each frequency the compiled simulator (:func:`quakedrive.simulate.simulate`) is driven by
+    For each frequency the compiled simulator (:func:`quakedrive.simulation.simulate`) is driven by
     :func:`harmonic_input` (ramped in, several cycles to reach the steady state); input ÿ and
     response a_TR (eq. 21) are fitted by :func:`fit_harmonic` over the final whole cycles.
 
@@ -337,7 +337,7 @@ def harmonic_response(
     progress : callable, optional
         Called with no argument after each frequency (e.g. a progress-bar advance).
     **sim_options
-        Passed to :func:`quakedrive.simulate.simulate`.
+        Passed to :func:`quakedrive.simulation.simulate`.
 
     Returns
     -------
@@ -345,7 +345,7 @@ def harmonic_response(
         Columns ``frequency_hz``, ``amplitude_ratio`` [-], ``phase_delay_deg`` [deg] (positive =
         the response lags the input), ``status``.
     """
-    from quakedrive.simulate import simulate
+    from quakedrive.simulation import simulate
 
     f = _freqs(freqs_hz)
     for fk in f:

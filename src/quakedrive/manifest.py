@@ -92,7 +92,7 @@ class RecordEntry:
         return read(*self.files, **self.reader_options)
 
     def orientation(self) -> dict:
-        """Keyword arguments of :func:`quakedrive.simulate.prepare`: transverse / azimuth."""
+        """Keyword arguments of :func:`quakedrive.simulation.prepare`: transverse / azimuth."""
         if self.azimuth is not None:
             return {"transverse": None, "azimuth": self.azimuth}
         return {"transverse": self.transverse, "azimuth": None}

@@ -433,7 +433,7 @@ def simulate_reference(
     motion : RoadMotion
         The ground motion as applied: ``dt`` [s] and ``x``, ``y``, ``z`` [cm/s2] in road axes
         (longitudinal, transverse positive to the left, up), e.g. from
-        :func:`quakedrive.simulate.prepare`.
+        :func:`quakedrive.simulation.prepare`.
     vehicle : str, dict or Vehicle
         See :func:`reference_parameters`.
     speed_kmh : float

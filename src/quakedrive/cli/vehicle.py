@@ -268,7 +268,7 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, as_jso
           --pga 800 --speed 100 --transverse NS --out kobe-800
       quakedrive run SMN0020010061330.NS SMN0020010061330.EW SMN0020010061330.UD --json
     """
-    from quakedrive.simulate import prepare, simulate
+    from quakedrive.simulation import prepare, simulate
 
     if transverse is not None and azimuth is not None:
         raise click.UsageError("give --transverse or --azimuth, not both")

@@ -689,7 +689,7 @@ def run_paper(
     report : bool
         Write ``report.html``.
     sim_options : dict, optional
-        Passed to :func:`quakedrive.simulate.simulate_batch` / ``simulate``.
+        Passed to :func:`quakedrive.simulation.simulate_batch` / ``simulate``.
 
     Returns
     -------
@@ -697,7 +697,7 @@ def run_paper(
         The summary (also written to ``out_dir/summary.json``).
     """
     from quakedrive import analysis, spectra
-    from quakedrive import simulate as sim
+    from quakedrive import simulation as sim
     from quakedrive.plots import paper as plots
 
     levels = _positive_list("pga_levels", pga_levels)

@@ -92,7 +92,7 @@ def _one_numba_thread_on_dask_workers() -> None:
 def run_task(task: Task) -> pd.DataFrame:
     """Run one task on a worker: read, prepare, scale and integrate its cases.
 
-    Steps: ``quakedrive.io.read(*files, **reader_options)``; ``simulate.prepare`` with the
+    Steps: ``quakedrive.io.read(*files, **reader_options)``; ``simulation.prepare`` with the
     task's azimuth (or the record's transverse choice) and band, unscaled; the scale factor of
     each level is ``pga_target / PGA_transverse`` of the prepared motion (paper's step 4: one
     factor for all three components); ``simulate_batch`` for the levels x speeds.
@@ -103,7 +103,7 @@ def run_task(task: Task) -> pd.DataFrame:
         One row per case of the task, in the task's order.
     """
     from quakedrive.io import read
-    from quakedrive.simulate import prepare, simulate_batch
+    from quakedrive.simulation import prepare, simulate_batch
     from quakedrive.vehicle import get_vehicle
 
     _one_numba_thread_on_dask_workers()

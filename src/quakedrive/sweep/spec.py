@@ -39,7 +39,7 @@ SPEC_KEYS = (
 )
 #: Reader options a spec may give for globbed record files (see :func:`quakedrive.io.read`).
 READER_KEYS = ("format", "columns", "units", "dt")
-#: Road-azimuth choices by transverse component, as in ``simulate.prepare``.
+#: Road-azimuth choices by transverse component, as in ``simulation.prepare``.
 TRANSVERSE_CHOICES = ("NS", "EW")
 _GLOB_CHARS = set("*?[")
 
@@ -114,7 +114,7 @@ class SweepSpec:
     azimuths_deg : tuple of float or None
         Road azimuths [deg]; None = each record's own transverse choice.
     band_hz : tuple of float
-        Band-pass corners [Hz] (``simulate.prepare``'s ``band``).
+        Band-pass corners [Hz] (``simulation.prepare``'s ``band``).
     batch_size : int or None
         Most cases per task; None = one task per record x vehicle x azimuth.
     """
