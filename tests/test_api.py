@@ -49,3 +49,19 @@ def test_quickstart_works_in_any_import_order():
         """
     )
     assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr[-2000:]
+
+
+def test_main_job_runs_in_a_fresh_interpreter(tmp_path):
+    """The README's main job, ``quakedrive paper``, started as a user starts it (new process),
+    on a reduced grid: it exits 0, prints one JSON object and writes its figures."""
+    import json
+
+    out = tmp_path / "paper-out"
+    argv = ["paper", "--out", str(out), "--pga-levels", "200,800", "--speeds", "100"]
+    argv += ["--duration-scale", "0.3", "--no-progress", "--json"]
+    res = _fresh(f"from quakedrive.cli import main; raise SystemExit(main({argv!r}))")
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads(res.stdout)
+    assert summary["synthetic"] is True and summary["claims"]
+    assert (out / "report.html").stat().st_size > 0
+    assert len(list(out.glob("fig*.png"))) >= 10
