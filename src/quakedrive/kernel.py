@@ -33,6 +33,30 @@ import numpy as np
 from numba import njit, prange
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
+from quakedrive.driver import law
+from quakedrive.driver.pack import (
+    D_ACTIVE,
+    D_FAR_T,
+    D_FRONT,
+    D_HALF_W,
+    D_KFAR,
+    D_KINT,
+    D_KNEAR,
+    D_LANE_HALF,
+    D_LEAD,
+    D_NEAR,
+    D_PHIMAX,
+    D_RATEMAX,
+    D_RATIO,
+    D_REACT,
+    D_REAR,
+    D_T_WARN,
+    D_TAU,
+    D_THR_ACC,
+    D_THR_Y,
+    D_TN,
+    ND,
+)
 from quakedrive.model import (
     A_ALT,
     A_ALT_NEXT,
@@ -58,6 +82,8 @@ from quakedrive.model import (
     P_SPIN_BETA,
     P_U_REG,
     P_W0F,
+    S_DSW,
+    S_DZ,
     S_PHI,
     S_PHID,
     S_PSI,
@@ -74,7 +100,7 @@ from quakedrive.model import (
 )
 from quakedrive.numba_cache import drop_stale_cache
 
-drop_stale_cache(__file__, ("model.py", "tyre.py"))
+drop_stale_cache(__file__, ("model.py", "tyre.py", "driver/law.py", "driver/pack.py"))
 
 # -- summary slots ------------------------------------------------------------------------
 (
@@ -99,13 +125,24 @@ drop_stale_cache(__file__, ("model.py", "tyre.py"))
     K_N_EVAL,
     K_SUM_ITER,
     K_MAX_NSUB,  # most sub-steps taken in one record interval (dt_sim_s = dt / it)
-) = range(21)
-NSUM = 21
+    K_T_DETECT,  # the driver's detection time [s] (D8), inf: never
+    K_T_START,  # the driver's start t0 [s] (D9, latched at a step boundary), inf: never
+    K_MAX_SW,  # largest |steering-wheel angle| [rad] at the record samples
+    K_MAX_SW_RATE,  # largest |steering-wheel rate| [rad/s] at the record samples (D5)
+    K_LANE_T_DEPART,  # first time a body corner is beyond a lane edge [s], inf: never
+    K_LANE_MAX_OVER,  # largest distance of a corner beyond an edge [m] (negative: inside)
+    K_LANE_LAST_OVER,  # that distance at the last monitored point [m] (<= 0: inside)
+    K_LANE_T_LAST,  # time of the last monitored point [s]
+    K_DELAY_T,  # time of a read outside the delay history [s] (STATUS_DELAY), else -1
+) = range(30)
+NSUM = 30
 
 #: kernel status codes; STATUS_UNSTABLE: the step control would need more than NSUB_MAX
 #: sub-steps per sample interval (the case stops, like a failed one)
 STATUS_OK, STATUS_SPIN, STATUS_FAILED, STATUS_UNSTABLE = 0, 1, 2, 3
-STATUS_NAMES = ("ok", "spin-out", "failed", "failed")
+#: the driver asked its delay history for a time outside the stored window (never guessed)
+STATUS_DELAY = 4
+STATUS_NAMES = ("ok", "spin-out", "failed", "failed", "failed")
 
 #: RK4's stability interval on the negative real axis: |R(z)| <= 1 for -2.785 <= z <= 0,
 #: R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 (Hairer & Wanner, Solving ODEs II, Sec. IV.2).
@@ -141,6 +178,12 @@ NHIST = NSTATE + HIST_AUX.size
 def _init_summary(summ, ev, env) -> None:
     summ[:] = 0.0
     summ[K_MIN_W] = np.inf
+    summ[K_T_DETECT] = np.inf
+    summ[K_T_START] = np.inf
+    summ[K_LANE_T_DEPART] = np.inf
+    summ[K_LANE_MAX_OVER] = -np.inf
+    summ[K_LANE_T_LAST] = -1.0
+    summ[K_DELAY_T] = -1.0
     ev[:] = -1.0
     env[:] = 0.0
 
@@ -178,6 +221,91 @@ def _monitor(t, y, aux, summ, ev) -> None:
     summ[K_T_END] = t
 
 
+# -- the driver's delay history (docs/driver.md, "The true delay") -----------------------
+#: channels of a delay-history sample: theta_near, its rate, theta_far, its rate
+R_NEAR, R_NEAR_RATE, R_FAR, R_FAR_RATE = 0, 1, 2, 3
+
+
+@njit(cache=True, error_model="numpy")
+def delay_slots(delay_s: float, spacing_s: float) -> int:
+    """Samples the delay history keeps for a delay ``delay_s`` at sample spacing ``spacing_s``
+    (>= spacing_s, < 2 spacing_s apart, the RK4 step <= spacing_s): ceil(tau/H) + 4.
+
+    A read at t - tau (t a sub-step start, the newest sample at most one spacing back) needs
+    the sample before it, at most tau + 2 H behind the newest: tau/H + 3 samples, one spare.
+    """
+    return int(math.ceil(delay_s / spacing_s - 1e-9)) + 4
+
+
+@njit(cache=True, error_model="numpy")
+def _delay_read(rt, rv, nw, ic, tq, tol):
+    """The perceived (theta_near, rate, theta_far, rate) at ``tq`` from the timed samples.
+
+    Sample i (i < nw, the number written) lives in slot i % n: time ``rt``, values ``rv``.
+    Before t = 0 the history is constant (the rates 0); at a sample its stored values; between
+    two samples a and b the cubic Hermite interpolant on [t_a, t_b] (error O(H^4), as RK4) and
+    its derivative.  A time newer than the newest sample or older than the oldest kept is
+    outside the window: NaN (the kernel stops the case, STATUS_DELAY).  ``ic`` is a cursor on
+    the sample at or before the last query (the queries run forward in time); returned
+    updated with the values.
+    """
+    n = rt.size
+    oldest = max(0, nw - n)
+    nan = math.nan
+    if tq <= 0.0:
+        if oldest > 0:
+            return nan, nan, nan, nan, ic
+        return rv[0, R_NEAR], 0.0, rv[0, R_FAR], 0.0, ic
+    j = nw - 1
+    sj = j % n
+    if tq > rt[sj] + tol:
+        return nan, nan, nan, nan, ic
+    if tq >= rt[sj] - tol:
+        return rv[sj, 0], rv[sj, 1], rv[sj, 2], rv[sj, 3], ic
+    if ic < oldest:
+        ic = oldest
+    while ic + 1 < nw and rt[(ic + 1) % n] <= tq:
+        ic += 1
+    while ic > oldest and rt[ic % n] > tq:
+        ic -= 1
+    a = ic % n
+    if rt[a] > tq:
+        return nan, nan, nan, nan, ic
+    b = (ic + 1) % n
+    hab = rt[b] - rt[a]
+    x = tq - rt[a]
+    thn = law.hermite(rv[a, 0], rv[a, 1], rv[b, 0], rv[b, 1], hab, x)
+    rn = law.hermite_rate(rv[a, 0], rv[a, 1], rv[b, 0], rv[b, 1], hab, x)
+    thf = law.hermite(rv[a, 2], rv[a, 3], rv[b, 2], rv[b, 3], hab, x)
+    rf = law.hermite_rate(rv[a, 2], rv[a, 3], rv[b, 2], rv[b, 3], hab, x)
+    return thn, rn, thf, rf, ic
+
+
+@njit(cache=True, error_model="numpy")
+def _lane_monitor(t, y, summ, lane_half, half_w, front, rear) -> None:
+    """Lane departure at time t: the footprint's corners (front, +-half_w), (-rear, +-half_w)
+    at Y + x_b sin psi + y_b cos psi (docs/driver.md, "Outcomes"); the first crossing is
+    interpolated linearly from the previous monitored point (as driver.outcomes)."""
+    sp = math.sin(y[S_PSI])
+    cp = math.cos(y[S_PSI])
+    a = front * sp
+    b = -rear * sp
+    wc = half_w * abs(cp)
+    left = (y[S_Y] + max(a, b)) + wc
+    right = (y[S_Y] + min(a, b)) - wc
+    over = max(left - lane_half, -lane_half - right)
+    if over > 0.0 and summ[K_LANE_T_DEPART] == math.inf:
+        g0 = summ[K_LANE_LAST_OVER]
+        t_prev = summ[K_LANE_T_LAST]
+        if t_prev < 0.0:  # out at the first point
+            summ[K_LANE_T_DEPART] = t
+        else:
+            summ[K_LANE_T_DEPART] = t_prev + (-g0 / (over - g0)) * (t - t_prev)
+    summ[K_LANE_MAX_OVER] = max(summ[K_LANE_MAX_OVER], over)
+    summ[K_LANE_LAST_OVER] = over
+    summ[K_LANE_T_LAST] = t
+
+
 @njit(cache=True, error_model="numpy")
 def _write_row(hist, row, y, aux) -> None:
     for i in range(NSTATE):
@@ -212,7 +340,7 @@ def substeps(y, aux, nsub, dt, p) -> int:
 
 @njit(cache=True, error_model="numpy")
 def run_case(
-    gx, gy, gz, dt, nsub, scale, v0, vg_peak, p, env_dt, history, hist, summ, env, ev
+    gx, gy, gz, dt, nsub, scale, v0, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
 ) -> None:
     """Integrate one case; results go into ``summ`` (NSUM,), ``env``, ``ev`` (NEV,) and, if
     ``history``, ``hist`` (n, NHIST).
@@ -238,6 +366,9 @@ def run_case(
         :func:`run_batch`).
     env_dt : float
         Interval of the |Y| envelope [s]; ``env`` has one entry per multiple of it.
+    dp : ndarray (ND,)
+        The case's driver row (:mod:`quakedrive.driver.pack`): lane and footprint always,
+        the driver when ``dp[D_ACTIVE]`` (else every driver computation is skipped).
 
     Notes
     -----
@@ -251,6 +382,17 @@ def run_case(
     means, speed lost to sliding tyres: with free-rolling tyres the ground can change the
     relative speed by at most its own speed, so a crawling or standing car (V0 <= vg_peak)
     is never declared spun out by the ground moving under it.  At highway speed v_min = f V0.
+
+    The driver (docs/driver.md D1-D9, D17; "Kernel integration"): its states z, delta_sw are
+    the last two of the state; delta_d = delta_sw / i_s enters the loop of Eq. (17) (D7).  The
+    perceived angles and their rates are stored at sub-step starts into a timed delay history
+    (one per case, allocated here once), at least H = dt / nsub apart (the base step; the
+    step-control sub-steps in between are not stored), and read at every stage time minus
+    tau by the cubic Hermite interpolant of the two neighbouring samples, whatever the
+    current step.  With a delay the step is at most tau / 2, so every read lies inside the
+    stored window; a read outside it stops the case (STATUS_DELAY), never a guess.  Detection
+    and the start are checked at sub-step starts; the driver starts at the first one at or
+    after min(t_detect, t_warning) + t_reaction, where the law is latched.
     """
     n = gx.size
     nenv = env.size
@@ -264,6 +406,41 @@ def run_case(
     v_min = min(p[P_MIN_SPEED_FRACTION] * v0, v0 - abs(scale) * vg_peak)
     u_reg = p[P_U_REG]
     half_d = 0.5 * p[P_D]
+    # -- the driver (read once; nothing of it runs when drv is False)
+    drv = dp[D_ACTIVE] != 0.0
+    lane_half = dp[D_LANE_HALF]
+    half_w = dp[D_HALF_W]
+    body_front = dp[D_FRONT]
+    body_rear = dp[D_REAR]
+    tau = dp[D_TAU]
+    inv_ratio = 1.0 / dp[D_RATIO] if drv else 0.0
+    d_near = dp[D_NEAR]
+    t_far = dp[D_FAR_T]
+    k_far = dp[D_KFAR]
+    k_near = dp[D_KNEAR]
+    k_int = dp[D_KINT]
+    lead = dp[D_LEAD]
+    lag = dp[D_TN]
+    phi_max = dp[D_PHIMAX]
+    rate_max = dp[D_RATEMAX]
+    thr_acc = dp[D_THR_ACC]
+    thr_y = dp[D_THR_Y]
+    t_go = math.inf  # min(t_detect, t_warning) + t_reaction once known
+    if drv:
+        t_go = dp[D_T_WARN] + dp[D_REACT]
+        if tau > 0.0:  # the step at most tau / 2 (every read inside the stored window)
+            nsub = max(nsub, int(math.ceil(2.0 * dt / tau - 1e-9)))
+    spacing = dt / nsub  # the delay history's least sample spacing H
+    nslot = delay_slots(tau, spacing) if drv else 1
+    rt = np.zeros(nslot)  # sample times
+    rv = np.zeros((nslot, 4))  # theta_near, rate, theta_far, rate
+    nw = 0  # samples written
+    ic = 0  # read cursor
+    t_last = 0.0
+    tol_r = 1e-9 * spacing
+    t_detect = math.inf
+    started = False
+    thn0 = thf0 = phi0 = 0.0
     status = STATUS_OK
     ie = 0
     max_y = 0.0
@@ -357,11 +534,60 @@ def run_case(
                     aux[A_DELTA_NEXT],
                     aux[A_ALT_NEXT],
                     aux[A_ATR_NEXT],
+                    yt[S_DSW] * inv_ratio,
                 )
                 for i in range(NSTATE):
                     ks[stage, i] = ds[i]
                 for i in range(NAUX):
                     aux[i] = ax[i]
+                if drv:
+                    if stage == 0:
+                        # a delay-history sample: the angles and their exact rates at t
+                        if nw == 0 or t - t_last >= spacing - tol_r:
+                            sn = nw % nslot
+                            rt[sn] = t
+                            an, af = law.near_far_angles(y[S_Y], y[S_PSI], y[S_U], d_near, t_far)
+                            bn, bf = law.near_far_rates(
+                                y[S_Y], ds[S_Y], y[S_R], y[S_U], ds[S_U], d_near, t_far
+                            )
+                            rv[sn, 0] = an
+                            rv[sn, 1] = bn
+                            rv[sn, 2] = af
+                            rv[sn, 3] = bf
+                            nw += 1
+                            t_last = t
+                        if not started:  # detection (D8) and the start (D9)
+                            t_detect = law.detect(t, ax[A_ATR], y[S_Y], thr_acc, thr_y, t_detect)
+                            if t_detect < math.inf:
+                                t_go = law.start_time(t_detect, dp[D_T_WARN], dp[D_REACT])
+                    if started or (stage == 0 and t >= t_go - eps_t):
+                        # the perceived angles and rates at ts - tau (tau = 0: now)
+                        if tau > 0.0:
+                            thn, rn, thf, rf, ic = _delay_read(rt, rv, nw, ic, ts - tau, tol_r)
+                        else:
+                            thn, thf = law.near_far_angles(
+                                yt[S_Y], yt[S_PSI], yt[S_U], d_near, t_far
+                            )
+                            rn, rf = law.near_far_rates(
+                                yt[S_Y], ds[S_Y], yt[S_R], yt[S_U], ds[S_U], d_near, t_far
+                            )
+                        if not started:  # latch the law at t0 (D3)
+                            started = True
+                            summ[K_T_START] = t
+                            thn0, thf0, phi0 = thn, thf, y[S_DSW]
+                        phi = law.two_point_command(
+                            thn, thf, yt[S_DZ], thn0, thf0, phi0, k_far, k_near, k_int
+                        )
+                        if lead != 0.0:
+                            phi += law.lead_term(rn, rf, thn, k_far, k_near, k_int, lead)
+                        phi = law.limit_angle(phi, phi_max)
+                        ks[stage, S_DZ] = law.integrator_rate(thn, phi, phi_max, k_int)
+                        ks[stage, S_DSW] = law.neuromuscular_rate(phi, yt[S_DSW], lag, rate_max)
+                        if not math.isfinite(thn + thf + rn + rf):
+                            status = STATUS_DELAY  # outside the stored window: never a guess
+                            summ[K_DELAY_T] = ts
+                            stop = True
+                            break
                 # every evaluation: loop failures and tyre events (no force is ever zeroed
                 # without a flag), iteration counts
                 if ax[A_CONV] == 0.0:
@@ -396,6 +622,9 @@ def run_case(
                         break
                     if s == 0:  # a record sample: monitor, envelope, history row
                         _monitor(t, y, aux, summ, ev)
+                        _lane_monitor(t, y, summ, lane_half, half_w, body_front, body_rear)
+                        summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
+                        summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(ks[0, S_DSW]))
                         ay = abs(y[S_Y])
                         if ay > max_y:
                             max_y = ay
@@ -416,6 +645,9 @@ def run_case(
                         ev[E_SPIN] = t
                         if s != 0:  # the state at the spin-out enters the maxima, not the history
                             _monitor(t, y, aux, summ, ev)
+                            _lane_monitor(t, y, summ, lane_half, half_w, body_front, body_rear)
+                            summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
+                            summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(ks[0, S_DSW]))
                             max_y = max(max_y, abs(y[S_Y]))
                         stop = True
                         break
@@ -441,11 +673,14 @@ def run_case(
     summ[K_STATUS] = status
     summ[K_N_ROWS] = rows
     summ[K_MAX_NSUB] = max_nk
+    summ[K_T_DETECT] = t_detect
+    if summ[K_LANE_MAX_OVER] == -np.inf:  # failed before the first point
+        summ[K_LANE_MAX_OVER] = 0.0
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def run_batch(
-    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
 ):
     """Integrate every case ``c`` (``scales[c]``, ``speeds[c]`` [m/s]) in parallel.
 
@@ -453,10 +688,13 @@ def run_batch(
     :func:`run_case`).
 
     ``summ`` (ncase, NSUM), ``env`` (ncase, nenv), ``ev`` (ncase, NEV); ``hist`` is
-    (ncase, n, NHIST) in history mode, else a (1, 1, NHIST) dummy.
+    (ncase, n, NHIST) in history mode, else a (1, 1, NHIST) dummy; ``dp`` (ncase, ND) the
+    driver rows (:func:`quakedrive.driver.pack.pack_drivers`).
     """
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
+    if dp.shape[0] != scales.size or dp.shape[1] != ND:
+        raise ValueError("dp must be (ncase, ND) (driver.pack.pack_drivers)")
     # the parameters as a tuple of scalars: passed by value into the inlined model functions,
     # so the hot loop does no reference counting on the array
     pt = to_fixed_tuple(p, NPARAM)
@@ -479,4 +717,5 @@ def run_batch(
             summ[c],
             env[c],
             ev[c],
+            dp[c],
         )

@@ -23,6 +23,9 @@ State layout (the one place it is written; indices ``S_*``, names :data:`STATE_N
 10-11 roll,         rad,    roll angle phi of the sprung mass and its rate (docs/model.md,
       roll_rate     rad/s   "Dynamic roll"); identically 0 with ``roll = "quasi-static"``, where
                             phi is Eq. (3) and lives in ``aux[A_PHI]`` only
+12-13 driver_z,     rad s,  the driver's integrator z (docs/driver.md D3) and steering-wheel
+      steering_     rad     angle delta_sw (D5); identically 0 in the open loop and before the
+      wheel                 driver starts (their derivatives are the kernel's, not evaluate's)
 ====  ============  ======  ====================================================================
 
 Entries added later go after these (append only: the kernel, the history columns and the
@@ -50,7 +53,8 @@ drop_stale_cache(__file__, ("tyre.py",))
 
 # -- state --------------------------------------------------------------------------------
 S_U, S_V, S_R, S_PSI, S_X, S_Y, S_Z1, S_Z1D, S_Z2, S_Z2D, S_PHI, S_PHID = range(12)
-NSTATE = 12
+S_DZ, S_DSW = 12, 13  # the driver's states (docs/driver.md D3, D5)
+NSTATE = 14
 STATE_NAMES = (
     "u",
     "v",
@@ -64,6 +68,8 @@ STATE_NAMES = (
     "zeta2_dot",
     "roll",
     "roll_rate",
+    "driver_z",
+    "steering_wheel",
 )
 
 # -- parameters ---------------------------------------------------------------------------
@@ -529,13 +535,13 @@ def tyre_eval(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
+def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0, delta_d=0.0):
     """Solve the algebraic loops at one instant.
 
     Unknowns x = (delta, a_LT, a_TR): the steer angle of Eq. (17) (through the slip angles 18)
     and the accelerations of Eq. (21) that set the loads (13)-(15).  Residuals::
 
-        R_delta = (SAT11 + SAT12)/Kst - delta                                 (17)
+        R_delta = delta_d + (SAT11 + SAT12)/Kst - delta                       (17), (D7)
         R_LT = sum F'x / m2 - a_LT,   R_TR = sum F'y / m2 - a_TR               (21), (11)
 
     with F' the body-axis forces (rear wheels not steered) of the tyres evaluated at x.  Each
@@ -564,6 +570,10 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
     With dynamic roll (``p[P_ROLL_DYN]``) the transverse transfer is m2 a_TR h_rc / d + ``wsus``
     (:func:`roll_moment_transfer`, h_rc the roll-centre height) instead of Eq. (13)'s m2 a_TR
     h / d; the quasi-static path is Eq. (13) operation for operation.
+
+    ``delta_d`` [rad] is the driver's road-wheel steer delta_sw / i_s (docs/driver.md D7): the
+    wheels turn by it plus the compliance twist; fixed during the iteration, so the Jacobian is
+    unchanged.  0.0 (open loop) gives Eq. (17) exactly (0.0 + x == x).
     """
     m2 = p[P_M2]
     lf = p[P_LF]
@@ -655,7 +665,7 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
                 i31 = (j21 * j32 - j22 * j31) * inv
                 i32 = (j12 * j31 - j11 * j32) * inv
                 i33 = (j11 * j22 - j12 * j21) * inv
-        r1 = (t11 + t12) / kst - delta  # Eq. (17)
+        r1 = delta_d + (t11 + t12) / kst - delta  # Eq. (17) with the driver's steer (D7)
         # rear wheels are not steered (delta_2j = 0): F' = F;  Eq. (21)
         alt_sum = ((fpx11 + fpx12) + (fx21 + fx22)) / m2
         atr_sum = ((fpy11 + fpy12) + (fy21 + fy22)) / m2
@@ -692,7 +702,9 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def evaluate(u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, alt0, atr0):
+def evaluate(
+    u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, alt0, atr0, delta_d=0.0
+):
     """Time derivative of the state with the loops solved, on scalars (the kernel's form).
 
     Eqs. (2), (4), (6), (7), (11), (16), (15), (19) around :func:`solve_loop`; the arguments
@@ -701,7 +713,9 @@ def evaluate(u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, a
     acceleration, the parameters and the warm start of the loop.  Returns ``(dstate, aux)``:
     the NSTATE-tuple of the derivative and the NAUX-tuple of the derived quantities in the
     order of the ``A_*`` indices.  Pure: no array is passed or written, so that the compiled
-    kernel can inline it without reference counting.
+    kernel can inline it without reference counting.  ``delta_d`` [rad]: the driver's
+    road-wheel steer (:func:`solve_loop`); the driver states' derivatives are returned as 0
+    (the kernel computes them, docs/driver.md).
     """
     sp, cp = sin_cos(psi)
     gxl = gx * cp + gy * sp  # ground acceleration in body axes (11a)
@@ -718,7 +732,7 @@ def evaluate(u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, a
         h_r = h - p[P_HRC]  # c.g. height over the roll axis
         wsus = roll_moment_transfer(phi, phid, m2, h_r, p[P_KPHI], p[P_CPHI], p[P_D])
     delta, alt, atr, w, b, fy, fx, dpk, sat, it, conv, fp, nxt = solve_loop(
-        beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus
+        beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus, delta_d
     )
     # body-axis forces of the converged iterate (computed with delta); rear not steered
     if roll:
@@ -747,6 +761,8 @@ def evaluate(u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, a
         z2dd,
         phid,  # 0 with quasi-static roll (the state stays 0)
         phidd,
+        0.0,  # driver_z, steering_wheel: set by the kernel's driver (docs/driver.md)
+        0.0,
     )
     aux = (
         (delta, alt, atr)  # A_DELTA, A_ALT, A_ATR

@@ -25,6 +25,9 @@ from quakedrive import indices
 from quakedrive import kernel as K
 from quakedrive import model as M
 from quakedrive import progress as _progress
+from quakedrive.criteria import LANE_WIDTH_M
+from quakedrive.driver import OPEN_LOOP, get_driver
+from quakedrive.driver.pack import pack_drivers
 from quakedrive.errors import ParameterError
 from quakedrive.lists import finite_number as _finite_number
 from quakedrive.model import STATE_NAMES, pack_parameters
@@ -61,7 +64,11 @@ _AUX_NAMES = (
     ("theta", "rad"),
     ("body_slip", "rad"),
 )
-_STATE_UNITS = ("m_s", "m_s", "rad_s", "rad", "m", "m", "m", "m_s", "m", "m_s", "rad", "rad_s")
+_STATE_UNITS = (
+    *("m_s", "m_s", "rad_s", "rad", "m", "m", "m", "m_s", "m", "m_s", "rad", "rad_s"),
+    "rad_times_s",  # driver_z: the integral of the near-point angle [rad s] (docs/driver.md D3)
+    "rad",  # steering_wheel: the steering-wheel angle delta_sw [rad] (D5)
+)
 #: history variables (name, unit) in the kernel's column order
 HISTORY_VARIABLES = tuple(zip(STATE_NAMES, _STATE_UNITS, strict=True)) + _AUX_NAMES
 assert len(HISTORY_VARIABLES) == K.NHIST
@@ -142,8 +149,9 @@ def _scales(scales) -> np.ndarray:
     return out
 
 
-def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, progress):
-    """Run the kernel over the cases (scale_c, speed_c); returns arrays."""
+def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, progress, drv):
+    """Run the kernel over the cases (scale_c, speed_c) with the driver ``drv`` (a
+    DriverParams or None); returns arrays."""
     dt, gx, gy, gz = _check_motion(motion)
     p = pack_parameters(veh, tol, maxit, slip_speed_floor=M.SLIP_SPEED_FLOOR)
     nsub = _base_substeps(veh, dt, dt_sim)
@@ -156,6 +164,7 @@ def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, p
     ev = np.zeros((ncase, K.NEV))
     hist = np.zeros((ncase, n, K.NHIST)) if history else np.zeros((1, 1, K.NHIST))
     speeds = speeds_kmh / 3.6
+    dp = pack_drivers(drv, veh, speeds_kmh, LANE_WIDTH_M)
     chunk = ncase if progress is None else max(1, min(ncase, 256))
     for i0 in range(0, ncase, chunk):
         i1 = min(ncase, i0 + chunk)
@@ -176,6 +185,7 @@ def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, p
             summ[i0:i1],
             env[i0:i1],
             ev[i0:i1],
+            dp[i0:i1],
         )
         if progress is not None:
             progress(i1, ncase, "simulating")
@@ -280,7 +290,12 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
     msgs, validity = [], []
     lifts = [(float(ev_row[K.E_LIFT + i]), tyre) for i, tyre in enumerate(K.TYRES)]
     lifts = sorted((t, tyre) for t, tyre in lifts if t >= 0)
-    if code == K.STATUS_UNSTABLE:
+    if code == K.STATUS_DELAY:
+        msgs.append(
+            f"the driver's delay history was read outside its stored window at t = "
+            f"{float(s[K.K_DELAY_T]):.3f} s (never guessed); values up to then"
+        )
+    elif code == K.STATUS_UNSTABLE:
         msgs.append(
             f"unstable step: after t = {t_end:.3f} s RK4 would need more than {K.NSUB_MAX} "
             "sub-steps per sample interval; values up to then"
@@ -312,7 +327,7 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
         t2 = float(ev_row[K.E_SIDE])
         msgs.append(f"two-wheel lift (both tyres of one side, rollover onset) at t = {t2:.3f} s")
         validity.append(f"rollover onset (two-wheel lift) at t = {t2:.3f} s")
-    if code in (K.STATUS_FAILED, K.STATUS_UNSTABLE) or nfail:
+    if code in (K.STATUS_FAILED, K.STATUS_UNSTABLE, K.STATUS_DELAY) or nfail:
         status = "failed"
         validity.append("the run failed: its values are not a solution of the model")
     elif code == K.STATUS_SPIN:
@@ -329,7 +344,25 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
     return status, msgs, validity
 
 
-def _summary_row(motion, veh, scale, speed_kmh, s, env_row, ev_row, dt_sim, nsub, env_dt):
+def _driver_columns(s, driver_name: str) -> dict:
+    """The driver and lane-departure columns of a kernel summary row (open loop too)."""
+    over_max = float(s[K.K_LANE_MAX_OVER])
+    departed = over_max > 0.0
+    return {
+        "driver": driver_name,
+        "t_driver_start_s": float(s[K.K_T_START]),
+        "lane_departed": bool(departed),
+        "t_lane_departure_s": float(s[K.K_LANE_T_DEPART]),
+        "max_lane_excursion_m": max(0.0, over_max),
+        "lane_returned": bool(departed and s[K.K_LANE_LAST_OVER] <= 0.0),
+        "max_steering_wheel_deg": math.degrees(float(s[K.K_MAX_SW])),
+        "max_steering_wheel_rate_deg_s": math.degrees(float(s[K.K_MAX_SW_RATE])),
+    }
+
+
+def _summary_row(
+    motion, veh, scale, speed_kmh, s, env_row, ev_row, dt_sim, nsub, env_dt, driver_name
+):
     status, msgs, validity = _status(veh, s, ev_row)
     t_end = float(s[K.K_T_END])
     nfail = int(s[K.K_N_LOOP_FAIL])
@@ -365,6 +398,7 @@ def _summary_row(motion, veh, scale, speed_kmh, s, env_row, ev_row, dt_sim, nsub
         "max_loop_iterations": int(s[K.K_MAX_ITER]),
         "mean_loop_iterations": float(s[K.K_SUM_ITER] / max(1.0, s[K.K_N_EVAL])),
         "rhs_evaluations": int(s[K.K_N_EVAL]),
+        **_driver_columns(s, driver_name),
         "valid": not validity,
         "validity": "; ".join(validity),
         "events": json.dumps(_events(ev_row)),
@@ -380,6 +414,7 @@ def simulate_batch(
     vehicle: str | Vehicle | dict = "compact",
     pgas_cm_s2: Sequence[float] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    driver=None,
     **opts,
 ) -> pd.DataFrame:
     """Run every (scale, speed) case on one motion in one compiled kernel call.
@@ -400,6 +435,11 @@ def simulate_batch(
     progress : callable, optional
         ``progress(done, total, description)`` after each chunk of cases (given, the cases
         run in chunks of 256); the CLI draws its bar with it.
+    driver : None, str, Path or DriverParams
+        ``None``/``"none"``: the open loop (the paper's runs, bit for bit); a preset name
+        (``"average"``, ...), a driver TOML file or a :class:`quakedrive.driver.DriverParams`
+        (:func:`quakedrive.driver.get_driver`), adapted to the vehicle at each case's speed
+        (docs/driver.md).
     **opts
         ``dt_sim`` [s] (largest RK4 step, default 0.01), ``loop_tol`` (1e-12),
         ``loop_max_iter`` (50), ``envelope_dt`` [s] (0.5), and any Vehicle field to override
@@ -413,13 +453,20 @@ def simulate_batch(
     """
     s, v = _cases(motion, scales, speeds_kmh, pgas_cm_s2)
     veh, dt_sim, tol, maxit, env_dt = _options(vehicle, opts)
+    drv, name = _driver(driver)
     prog = _progress.callback(progress)
-    summ, env, ev, _, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, False, prog)
+    summ, env, ev, _, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, False, prog, drv)
     rows = [
-        _summary_row(motion, veh, s[c], v[c], summ[c], env[c], ev[c], dt_sim, nsub, env_dt)
+        _summary_row(motion, veh, s[c], v[c], summ[c], env[c], ev[c], dt_sim, nsub, env_dt, name)
         for c in range(s.size)
     ]
     return pd.DataFrame(rows)
+
+
+def _driver(driver):
+    """(DriverParams or None, the name of the ``driver`` column) of a ``driver=`` argument."""
+    d = get_driver(OPEN_LOOP if driver is None else driver)
+    return d, (OPEN_LOOP if d is None else d.name)
 
 
 def _cases(motion, scales, speeds_kmh, pgas_cm_s2):
@@ -508,6 +555,7 @@ def simulate(
     vehicle: str | Vehicle | dict = "compact",
     speed_kmh: float = 100.0,
     scale: float = 1.0,
+    driver=None,
     **opts,
 ) -> Response:
     """One run of the vehicle model with full time histories.
@@ -525,6 +573,8 @@ def simulate(
         Initial speed V0 [km/h].
     scale : float
         Factor on ``motion``.
+    driver : None, str, Path or DriverParams
+        As :func:`simulate_batch` (``None``: the open loop).
     **opts
         As :func:`simulate_batch`.
 
@@ -534,9 +584,12 @@ def simulate(
     """
     s, v = _cases(motion, [scale], [speed_kmh], None)
     veh, dt_sim, tol, maxit, env_dt = _options(vehicle, opts)
-    summ, env, ev, hist, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, True, None)
+    drv, name = _driver(driver)
+    summ, env, ev, hist, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, True, None, drv)
     rows = int(summ[0, K.K_N_ROWS])
-    summary = _summary_row(motion, veh, s[0], v[0], summ[0], env[0], ev[0], dt_sim, nsub, env_dt)
+    summary = _summary_row(
+        motion, veh, s[0], v[0], summ[0], env[0], ev[0], dt_sim, nsub, env_dt, name
+    )
     return Response(
         t=np.arange(rows) * motion.dt,
         motion=motion,

@@ -388,6 +388,18 @@ def static_tyre_loads(vehicle: Vehicle) -> tuple[float, float]:
     return w0f, w0r
 
 
+def body_extents(vehicle: Vehicle) -> tuple[float, float]:
+    """Body extent ahead of and behind the c.g. [m] (front, rear), for lane departure.
+
+    **Estimated**: the presets give the overall length but not the overhangs, so the body is
+    taken symmetric about the wheelbase: overhang o = max(0, (length - (lf + lr)) / 2) at each
+    end, front = lf + o, rear = lr + o (front + rear = length when the body is longer than the
+    wheelbase).  The one place this relation lives (docs/driver.md, "Outcomes").
+    """
+    o = max(0.0, 0.5 * (vehicle.length - (vehicle.lf + vehicle.lr)))
+    return vehicle.lf + o, vehicle.lr + o
+
+
 def check_physical(vehicle: Vehicle) -> None:
     """Check that a vehicle makes physical sense over its own load range.
 
