@@ -55,6 +55,7 @@ from quakedrive.driver.pack import (
     D_THR_ACC,
     D_THR_Y,
     D_TN,
+    D_Y0,
     ND,
 )
 from quakedrive.model import (
@@ -402,6 +403,7 @@ def run_case(
     ks = np.zeros((4, NSTATE))  # the RK4 stage derivatives k1..k4, one contiguous block
     aux = np.zeros(NAUX)
     y[S_U] = v0
+    y[S_Y] = dp[D_Y0]  # 0.0 but for a start off the lane centre (driver.pack)
     spin_beta = p[P_SPIN_BETA]
     v_min = min(p[P_MIN_SPEED_FRACTION] * v0, v0 - abs(scale) * vg_peak)
     u_reg = p[P_U_REG]

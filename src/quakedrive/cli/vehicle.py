@@ -270,9 +270,29 @@ def harmonic(freqs, amplitude, speed, vehicle, plot, as_json):
     help="Write history.csv, history.parquet, summary.json and fig12_response.png here.",
 )
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), help="Write Fig. 12.")
+@click.option(
+    "--driver",
+    default="none",
+    show_default=True,
+    help="Steering driver: none (open loop), a preset (quakedrive drivers) or a TOML file.",
+)
 @deck_option
 @json_option
-def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, deck, as_json, **reader):
+def run(
+    files,
+    pga,
+    speed,
+    transverse,
+    azimuth,
+    band,
+    vehicle,
+    out,
+    plot,
+    driver,
+    deck,
+    as_json,
+    **reader,
+):
     """One run of the vehicle model on a record (the paper's Fig. 12).
 
     \b
@@ -281,6 +301,8 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, deck, 
     the summary (maxima of the relative lateral velocity, yaw rate, lateral displacement...).
     With --deck the vehicle runs on a viaduct: the scaled ground motion is filtered by the
     structure's modes and the deck's absolute acceleration drives the vehicle (docs/viaduct.md).
+    With --driver a two-point steering driver keeps the lane after their reaction time
+    (docs/driver.md); the summary gains t_driver_start_s, lane departure and peak steering.
 
     \b
     Example:
@@ -289,8 +311,11 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, deck, 
       quakedrive run SMN0020010061330.NS SMN0020010061330.EW SMN0020010061330.UD --json
       quakedrive run RSN1106_KOBE_KJM000.AT2 RSN1106_KOBE_KJM090.AT2 RSN1106_KOBE_KJM-UP.AT2 \\
           --pga 400 --deck transverse=1.5Hz:5%,vertical=3Hz:2%
+      quakedrive run RSN1106_KOBE_KJM000.AT2 RSN1106_KOBE_KJM090.AT2 RSN1106_KOBE_KJM-UP.AT2 \\
+          --pga 400 --driver average --json
     """
     from quakedrive.deck import apply_deck
+    from quakedrive.driver import get_driver
     from quakedrive.simulation import prepare, simulate
 
     if transverse is not None and azimuth is not None:
@@ -317,6 +342,7 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, deck, 
         if not path.exists():
             raise InputError(path, "no such file")
     car = _vehicle(vehicle)
+    drv = get_driver(driver)  # a bad name or file: exit 3 naming it, before the record is read
     gm = read_record([str(p) for p in files], **reader)
     kwargs = {"pga": pga, "band": bandpass}
     if azimuth is not None:
@@ -325,7 +351,7 @@ def run(files, pga, speed, transverse, azimuth, band, vehicle, out, plot, deck, 
         kwargs["transverse"] = transverse or "NS"
     motion = prepare(gm, **kwargs)
     motion = apply_deck(motion, structure)  # the ground itself when there is no deck
-    res = simulate(motion, vehicle=car, speed_kmh=speed)
+    res = simulate(motion, vehicle=car, speed_kmh=speed, driver=drv)
     summary = dict(res.summary())
     label = f"{motion.name or files[0].name}: PGA {motion.ground_pga_transverse_cm_s2:.0f} cm/s2"
     if motion.deck:

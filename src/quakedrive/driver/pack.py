@@ -47,8 +47,9 @@ from quakedrive.errors import ParameterError
     D_HALF_W,  # half the vehicle's overall width [m]
     D_FRONT,  # body extent ahead of the c.g. [m]
     D_REAR,  # body extent behind the c.g. [m]
-) = range(20)
-ND = 20
+    D_Y0,  # initial lateral offset of the c.g. from the lane centre [m] (run straight there)
+) = range(21)
+ND = 21
 
 #: below this speed [km/h] the driver adapts as at this speed (module docstring)
 MIN_ADAPT_SPEED_KMH = 5.0
@@ -66,11 +67,13 @@ def pack_driver_row(
     vehicle: Any,
     lane_width_m: float,
     warning_time_s: float = math.inf,
+    initial_offset_m: float = 0.0,
 ) -> np.ndarray:
     """One kernel row (:data:`ND`,) of an already adapted ``driver`` (None: the open loop).
 
     ``vehicle`` is a :class:`quakedrive.vehicle.Vehicle` (its footprint,
-    :func:`quakedrive.vehicle.body_extents`).
+    :func:`quakedrive.vehicle.body_extents`); ``initial_offset_m`` [m] starts the car off the
+    lane centre, having run straight there (0: the paper's runs).
     """
     from quakedrive.vehicle import body_extents
 
@@ -80,6 +83,8 @@ def pack_driver_row(
         raise ParameterError(
             "width", f"the vehicle ({vehicle.width} m) is not narrower than the lane"
         )
+    if not math.isfinite(initial_offset_m):
+        raise ParameterError("initial_offset_m", f"must be finite, got {initial_offset_m}")
     if math.isnan(warning_time_s) or warning_time_s < 0:
         raise ParameterError("warning_time_s", f"must be >= 0 s (inf: none), got {warning_time_s}")
     front, rear = body_extents(vehicle)
@@ -89,6 +94,7 @@ def pack_driver_row(
     row[D_HALF_W] = 0.5 * vehicle.width
     row[D_FRONT] = front
     row[D_REAR] = rear
+    row[D_Y0] = initial_offset_m
     if driver is None:
         return row
     if driver.adaptation != "fixed":
@@ -120,6 +126,7 @@ def pack_drivers(
     speeds_kmh,
     lane_width_m: float,
     warning_time_s: float = math.inf,
+    initial_offset_m: float = 0.0,
 ) -> np.ndarray:
     """The kernel's (ncase, :data:`ND`) array: ``driver`` adapted to ``vehicle`` at each case's
     initial speed (``speeds_kmh``, one per case; once per distinct speed), packed by
@@ -129,5 +136,5 @@ def pack_drivers(
     cache: dict = {}
     for c, v in enumerate(speeds):
         d = None if driver is None else _adapted(driver, vehicle, v, cache)
-        out[c] = pack_driver_row(d, vehicle, lane_width_m, warning_time_s)
+        out[c] = pack_driver_row(d, vehicle, lane_width_m, warning_time_s, initial_offset_m)
     return out
