@@ -344,22 +344,6 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
     return status, msgs, validity
 
 
-def _driver_columns(s, driver_name: str) -> dict:
-    """The driver and lane-departure columns of a kernel summary row (open loop too)."""
-    over_max = float(s[K.K_LANE_MAX_OVER])
-    departed = over_max > 0.0
-    return {
-        "driver": driver_name,
-        "t_driver_start_s": float(s[K.K_T_START]),
-        "lane_departed": bool(departed),
-        "t_lane_departure_s": float(s[K.K_LANE_T_DEPART]),
-        "max_lane_excursion_m": max(0.0, over_max),
-        "lane_returned": bool(departed and s[K.K_LANE_LAST_OVER] <= 0.0),
-        "max_steering_wheel_deg": math.degrees(float(s[K.K_MAX_SW])),
-        "max_steering_wheel_rate_deg_s": math.degrees(float(s[K.K_MAX_SW_RATE])),
-    }
-
-
 def _summary_row(
     motion, veh, scale, speed_kmh, s, env_row, ev_row, dt_sim, nsub, env_dt, driver_name
 ):
@@ -367,6 +351,7 @@ def _summary_row(
     t_end = float(s[K.K_T_END])
     nfail = int(s[K.K_N_LOOP_FAIL])
     m = {c: float(indices.scale_measure(c, getattr(motion, c), scale)) for c in _ROW_IMS}
+    over = float(s[K.K_LANE_MAX_OVER])  # largest distance of a body corner beyond an edge
     return {
         "scale": float(scale),
         "speed_kmh": float(speed_kmh),
@@ -398,7 +383,15 @@ def _summary_row(
         "max_loop_iterations": int(s[K.K_MAX_ITER]),
         "mean_loop_iterations": float(s[K.K_SUM_ITER] / max(1.0, s[K.K_N_EVAL])),
         "rhs_evaluations": int(s[K.K_N_EVAL]),
-        **_driver_columns(s, driver_name),
+        # the driver and the lane departure of the whole run (open loop too, docs/driver.md)
+        "driver": driver_name,
+        "t_driver_start_s": float(s[K.K_T_START]),
+        "lane_departed": over > 0.0,
+        "t_lane_departure_s": float(s[K.K_LANE_T_DEPART]),
+        "max_lane_excursion_m": max(0.0, over),
+        "lane_returned": over > 0.0 and bool(s[K.K_LANE_LAST_OVER] <= 0.0),
+        "max_steering_wheel_deg": math.degrees(float(s[K.K_MAX_SW])),
+        "max_steering_wheel_rate_deg_s": math.degrees(float(s[K.K_MAX_SW_RATE])),
         "valid": not validity,
         "validity": "; ".join(validity),
         "events": json.dumps(_events(ev_row)),

@@ -318,21 +318,7 @@ def run(
     from quakedrive.driver import get_driver
     from quakedrive.simulation import prepare, simulate
 
-    if transverse is not None and azimuth is not None:
-        raise click.UsageError("give --transverse or --azimuth, not both")
-    if azimuth is not None and not (math.isfinite(azimuth) and abs(azimuth) <= 360.0):
-        # 1e308 % 360 is a number, but not the bearing anyone typed (its ulp is 1e292 deg)
-        raise ParameterError("--azimuth", f"expected a bearing in [-360, 360] deg, got {azimuth}")
-    if pga is not None:
-        _positive("--pga", pga)
-        if pga > MAX_ACC_CM_S2:
-            raise ParameterError(
-                "--pga",
-                f"at most {MAX_ACC_CM_S2:g} cm/s2 (10 g, the plausibility ceiling of a ground "
-                f"motion, docs/records.md), got {pga:g}",
-            )
-    if not (math.isfinite(speed) and speed >= 0):  # 0 is standstill (docs/model.md)
-        raise ParameterError("--speed", f"must be a finite number >= 0, got {speed}")
+    _check_run_options(transverse, azimuth, pga, speed)
     bandpass = parse_band(band)
     check_figure_path(plot, "--plot")
     structure = read_deck(deck)
@@ -388,6 +374,25 @@ def run(
     con.print(table)
     for path in written:
         con.print(f"wrote {path}")
+
+
+def _check_run_options(transverse, azimuth, pga, speed) -> None:
+    """``run``'s numeric options: one of --transverse/--azimuth, a bearing, PGA and speed."""
+    if transverse is not None and azimuth is not None:
+        raise click.UsageError("give --transverse or --azimuth, not both")
+    if azimuth is not None and not (math.isfinite(azimuth) and abs(azimuth) <= 360.0):
+        # 1e308 % 360 is a number, but not the bearing anyone typed (its ulp is 1e292 deg)
+        raise ParameterError("--azimuth", f"expected a bearing in [-360, 360] deg, got {azimuth}")
+    if pga is not None:
+        _positive("--pga", pga)
+        if pga > MAX_ACC_CM_S2:
+            raise ParameterError(
+                "--pga",
+                f"at most {MAX_ACC_CM_S2:g} cm/s2 (10 g, the plausibility ceiling of a ground "
+                f"motion, docs/records.md), got {pga:g}",
+            )
+    if not (math.isfinite(speed) and speed >= 0):  # 0 is standstill (docs/model.md)
+        raise ParameterError("--speed", f"must be a finite number >= 0, got {speed}")
 
 
 def _write_run(out, plot, res, summary, applied, motion, label) -> list:
