@@ -162,6 +162,10 @@ RENAMED = {"si_transverse_cm_s": "si_cm_s"}
 #: validity columns of issue 10 (every golden case is within the model's validity: checked below)
 ADDED = {"processing", "valid", "validity", "deck", "ground_pga_transverse_cm_s2"}
 ADDED |= {"t_two_wheel_lift_s"}  # issue 12: a new column (inf/null without a two-wheel lift)
+#: issue 11: the driver and lane-departure columns ("none", inf, False, 0 in the open loop)
+ADDED |= {"driver", "t_driver_start_s", "lane_departed", "t_lane_departure_s"}
+ADDED |= {"max_lane_excursion_m", "lane_returned", "max_steering_wheel_deg"}
+ADDED |= {"max_steering_wheel_rate_deg_s"}
 
 
 def _renamed(obj):
