@@ -491,7 +491,7 @@ def test_results_equal_simulate_batch_run_directly(tmp_path, client):
                 if col == "vehicle":
                     continue
                 a, b = got[col].tolist(), direct[col].tolist()
-                if col in ("events", "status", "message", "valid", "validity"):
+                if col in ("events", "status", "message", "valid", "validity", "driver"):
                     assert a == b, col
                 elif col == "lateral_displacement_envelope_m":
                     for x, y in zip(a, b, strict=True):
