@@ -117,11 +117,12 @@ def test_before_the_start_on_a_real_record(records_dir):
 # -- (c) the independent oracle ----------------------------------------------------------------
 def test_kernel_agrees_with_the_independent_closed_loop_oracle_to_1e_6(quake):
     """Seismic case (the Kobe-like record at 100 cm/s2, its first 15 s, compact car, quasi-
-    static roll as the oracle requires, 100 km/h, ``average``: peak steering wheel about 1 deg,
+    static roll as the oracle requires, 100 km/h, ``average``: peak steering wheel 1.6 deg,
     far from the 578 deg and 520 deg/s limits).  The kernel at dt_sim = 1 ms against the
     oracle (solve_ivp RK45, method of steps on a dense history, rtol 1e-10) started at the
     kernel's t0: Y, psi and delta_sw within 1e-6 of their peaks at every record sample
-    (measured 1e-7); the start itself within one step of the oracle's detection + reaction."""
+    (measured 9e-8, 2e-8, 1e-8); the start within one step after the oracle's detection +
+    reaction."""
     m = prepare(synthetic_motion("kobe-like"), pga=100.0)
     n = int(round(15.0 / m.dt)) + 1
     short = dataclasses.replace(m, x=m.x[:n], y=m.y[:n], z=m.z[:n])

@@ -72,17 +72,14 @@ def pack_driver_row(
     """One kernel row (:data:`ND`,) of an already adapted ``driver`` (None: the open loop).
 
     ``vehicle`` is a :class:`quakedrive.vehicle.Vehicle` (its footprint,
-    :func:`quakedrive.vehicle.body_extents`); ``initial_offset_m`` [m] starts the car off the
-    lane centre, having run straight there (0: the paper's runs).
+    :func:`quakedrive.vehicle.body_extents`; a vehicle wider than the lane is out of it from
+    the start, no error: the open loop accepts any vehicle); ``initial_offset_m`` [m] starts
+    the car off the lane centre, having run straight there (0: the paper's runs).
     """
     from quakedrive.vehicle import body_extents
 
     if not (math.isfinite(lane_width_m) and lane_width_m > 0):
         raise ParameterError("lane_width_m", f"must be > 0 m, got {lane_width_m}")
-    if vehicle.width >= lane_width_m:
-        raise ParameterError(
-            "width", f"the vehicle ({vehicle.width} m) is not narrower than the lane"
-        )
     if not math.isfinite(initial_offset_m):
         raise ParameterError("initial_offset_m", f"must be finite, got {initial_offset_m}")
     if math.isnan(warning_time_s) or warning_time_s < 0:
