@@ -5,8 +5,10 @@ The same batch (one record, N cases: scales x speeds) is run by
 driver (``average``, adapted per speed), the two taking turns in every round (:mod:`_bench`:
 interleaved, min and median of ``--repeat``), on ONE numba thread, CPU time of this process
 (``time.process_time``).  The ratio is formed from the medians of these side-by-side runs.
-The driver's cost includes its adaptation per speed (Python, once per distinct speed and
-call) and the delay history, detection and law at every RK4 stage.  Goal: <= 1.5x.
+The timed driver runs cost the delay history, detection and law at every RK4 stage; the
+adaptation of the gains to the car (Python, about 25 ms per (driver, vehicle, speed)) is cached
+after the untimed warm-up, as in a sweep over many records.  It is timed apart and the ratio of a
+first, uncached call (64 cases, 4 speeds) is printed too.  Goal: <= 1.5x.
 
 Also printed: both variants' RK4 evaluations per case (the driver does not change the step at
 dt_sim = 0.01 s and tau >= 0.1 s, so equal counts mean the ratio is the cost per evaluation).
@@ -26,8 +28,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from quakedrive.driver import get_driver
+from quakedrive.driver.adapt import adapt_driver
 from quakedrive.simulation import prepare, simulate_batch
 from quakedrive.synthetic import synthetic_motion
+from quakedrive.vehicle import get_vehicle
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _bench import interleaved, machine, table, timing_note  # noqa: E402
@@ -70,8 +75,18 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(table(["variant", "ms per case (min / median)", "evaluations per case", "ratio"], rows))
     print(timing_note(args.repeat, "CPU"))
-    ratio = timings[f"driver {args.driver}"].median / base.median
-    print(f"\ndriver / open loop per case: {ratio:.2f}x (goal <= 1.5x)")
+    drv = timings[f"driver {args.driver}"]
+    print(f"\ndriver / open loop per case: {drv.median / base.median:.2f}x (goal <= 1.5x)")
+    d, veh = get_driver(args.driver), get_vehicle("compact")
+    t0 = time.process_time()
+    for v in speeds:
+        adapt_driver(d, veh, v)
+    t_adapt = time.process_time() - t0
+    first = (drv.median + t_adapt) / base.median
+    print(
+        f"adaptation (uncached): {1e3 * t_adapt / len(speeds):.1f} ms per speed; a first call "
+        f"of these {n} cases with it: {first:.2f}x"
+    )
     return 0
 
 

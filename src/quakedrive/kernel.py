@@ -131,12 +131,15 @@ drop_stale_cache(__file__, ("model.py", "tyre.py", "driver/law.py", "driver/pack
     K_MAX_SW,  # largest |steering-wheel angle| [rad] at the record samples
     K_MAX_SW_RATE,  # largest |steering-wheel rate| [rad/s] at the record samples (D5)
     K_LANE_T_DEPART,  # first time a body corner is beyond a lane edge [s], inf: never
-    K_LANE_MAX_OVER,  # largest distance of a corner beyond an edge [m] (negative: inside)
+    K_LANE_MAX_OVER,  # largest distance of a corner beyond an edge [m] (<= 0: never out)
     K_LANE_LAST_OVER,  # that distance at the last monitored point [m] (<= 0: inside)
     K_LANE_T_LAST,  # time of the last monitored point [s]
     K_DELAY_T,  # time of a read outside the delay history [s] (STATUS_DELAY), else -1
-) = range(30)
-NSUM = 30
+    K_LANE_LAST_EXACT,  # 1: K_LANE_LAST_OVER is exact, 0: an upper bound <= 0 (_lane_monitor)
+    K_LANE_PREV_Y,  # Y [m] and psi [rad] of the last monitored point
+    K_LANE_PREV_PSI,
+) = range(33)
+NSUM = 33
 
 #: kernel status codes; STATUS_UNSTABLE: the step control would need more than NSUB_MAX
 #: sub-steps per sample interval (the case stops, like a failed one)
@@ -283,27 +286,53 @@ def _delay_read(rt, rv, nw, ic, tq, tol):
 
 
 @njit(cache=True, error_model="numpy")
-def _lane_monitor(t, y, summ, lane_half, half_w, front, rear) -> None:
-    """Lane departure at time t: the footprint's corners (front, +-half_w), (-rear, +-half_w)
-    at Y + x_b sin psi + y_b cos psi (docs/driver.md, "Outcomes"); the first crossing is
-    interpolated linearly from the previous monitored point (as driver.outcomes)."""
-    sp = math.sin(y[S_PSI])
-    cp = math.cos(y[S_PSI])
+def _lane_over(yy, psi, lane_half, half_w, front, rear) -> float:
+    """Distance [m] of the body's outermost corner beyond a lane edge (< 0: inside): the
+    footprint's corners (front, +-half_w), (-rear, +-half_w) at Y + x_b sin psi + y_b cos psi
+    (docs/driver.md, "Outcomes")."""
+    sp = math.sin(psi)
+    cp = math.cos(psi)
     a = front * sp
     b = -rear * sp
     wc = half_w * abs(cp)
-    left = (y[S_Y] + max(a, b)) + wc
-    right = (y[S_Y] + min(a, b)) - wc
-    over = max(left - lane_half, -lane_half - right)
+    left = (yy + max(a, b)) + wc
+    right = (yy + min(a, b)) - wc
+    return max(left - lane_half, -lane_half - right)
+
+
+@njit(cache=True, error_model="numpy")
+def _lane_monitor(t, y, summ, lane_half, half_w, front, rear) -> None:
+    """Lane departure at time t (:func:`_lane_over`); the first crossing is interpolated
+    linearly from the previous monitored point (as driver.outcomes.lane_departure).
+
+    Cheap while well inside: |Y| + max(front, rear) |psi| + half_w - lane_half bounds the
+    excursion from above (|sin psi| <= |psi|, |cos psi| <= 1); when it is <= 0 the body is
+    inside and the bound stands in for the excursion (only its sign is used: the reported
+    excursion is max(0, .)), and the exact value of that point is computed only if the next
+    one is the first outside (for the interpolation).
+    """
+    yy = y[S_Y]
+    psi = y[S_PSI]
+    over = abs(yy) + max(front, rear) * abs(psi) + half_w - lane_half
+    exact = over > 0.0
+    if exact:
+        over = _lane_over(yy, psi, lane_half, half_w, front, rear)
     if over > 0.0 and summ[K_LANE_T_DEPART] == math.inf:
-        g0 = summ[K_LANE_LAST_OVER]
         t_prev = summ[K_LANE_T_LAST]
         if t_prev < 0.0:  # out at the first point
             summ[K_LANE_T_DEPART] = t
         else:
+            g0 = summ[K_LANE_LAST_OVER]
+            if summ[K_LANE_LAST_EXACT] == 0.0:
+                g0 = _lane_over(
+                    summ[K_LANE_PREV_Y], summ[K_LANE_PREV_PSI], lane_half, half_w, front, rear
+                )
             summ[K_LANE_T_DEPART] = t_prev + (-g0 / (over - g0)) * (t - t_prev)
     summ[K_LANE_MAX_OVER] = max(summ[K_LANE_MAX_OVER], over)
     summ[K_LANE_LAST_OVER] = over
+    summ[K_LANE_LAST_EXACT] = 1.0 if exact else 0.0
+    summ[K_LANE_PREV_Y] = yy
+    summ[K_LANE_PREV_PSI] = psi
     summ[K_LANE_T_LAST] = t
 
 

@@ -3,7 +3,8 @@
 The compiled kernel (:func:`quakedrive.kernel.run_case`) reads the driver from a row of
 :data:`ND` floats.  The gains and the lead depend on the vehicle and the speed (the crossover
 adaptation, :func:`quakedrive.driver.adapt.adapt_driver`), so every case has its own row; the
-adaptation runs here, in Python, once per distinct speed.  The row also carries the lane and the
+adaptation runs here, in Python, once per distinct (driver, vehicle, speed) of the process
+(:func:`adapted_driver`).  The row also carries the lane and the
 vehicle's footprint, which the kernel's lane-departure monitor needs in the open loop too.
 
 Angles and rates in rad and rad/s (steering-wheel angles), times in s.  ``D_ACTIVE`` = 0: no
@@ -18,6 +19,7 @@ the same gains give a smaller loop gain, so the loop is less aggressive, never m
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -55,11 +57,16 @@ ND = 21
 MIN_ADAPT_SPEED_KMH = 5.0
 
 
-def _adapted(driver: DriverParams, vehicle: Any, speed_kmh: float, cache: dict) -> DriverParams:
-    key = max(float(speed_kmh), MIN_ADAPT_SPEED_KMH)
-    if key not in cache:
-        cache[key] = adapt_driver(driver, vehicle, key)
-    return cache[key]
+@lru_cache(maxsize=4096)
+def _adapt_cached(driver: DriverParams, vehicle: Any, speed_kmh: float) -> DriverParams:
+    return adapt_driver(driver, vehicle, speed_kmh)
+
+
+def adapted_driver(driver: DriverParams, vehicle: Any, speed_kmh: float) -> DriverParams:
+    """``driver`` adapted to ``vehicle`` at ``speed_kmh`` (at :data:`MIN_ADAPT_SPEED_KMH` below
+    it), cached by (driver, vehicle, speed): the design costs about 25 ms and a sweep has few
+    distinct pairs.  Both are frozen dataclasses, so equal values share one entry."""
+    return _adapt_cached(driver, vehicle, max(float(speed_kmh), MIN_ADAPT_SPEED_KMH))
 
 
 def pack_driver_row(
@@ -130,8 +137,7 @@ def pack_drivers(
     :func:`pack_driver_row`.  ``driver`` None: the open loop on every row."""
     speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
     out = np.zeros((speeds.size, ND))
-    cache: dict = {}
     for c, v in enumerate(speeds):
-        d = None if driver is None else _adapted(driver, vehicle, v, cache)
+        d = None if driver is None else adapted_driver(driver, vehicle, v)
         out[c] = pack_driver_row(d, vehicle, lane_width_m, warning_time_s, initial_offset_m)
     return out
