@@ -133,7 +133,7 @@ def pack_drivers(
     initial_offset_m: float = 0.0,
 ) -> np.ndarray:
     """The kernel's (ncase, :data:`ND`) array: ``driver`` adapted to ``vehicle`` at each case's
-    initial speed (``speeds_kmh``, one per case; once per distinct speed), packed by
+    initial speed (``speeds_kmh``, one per case; :func:`adapted_driver`, cached), packed by
     :func:`pack_driver_row`.  ``driver`` None: the open loop on every row."""
     speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
     out = np.zeros((speeds.size, ND))
