@@ -146,6 +146,53 @@ def test_kernel_agrees_with_the_independent_closed_loop_oracle_to_1e_6(quake):
     assert 0.0 <= t0 - t_go < 0.001 + 1e-9
 
 
+def test_a_delay_shorter_than_the_step_reduces_the_step_and_agrees_with_the_oracle():
+    """tau = 8 ms < dt_sim = 10 ms: the kernel takes h <= tau/2 (3 sub-steps of the 10 ms
+    samples) and still agrees with the oracle to 1e-6 of the peaks (measured 5e-8) on a 30
+    cm/s2 transverse pulse."""
+    veh = get_vehicle("compact", roll="quasi-static")
+    d = get_driver("average", perception_delay_s=0.008)
+    m = _pulse(30.0, 10.0)
+    r = simulate(m, veh, 100.0, driver=d)
+    s = r.summary()
+    assert s["status"] == "ok" and s["dt_sim_s"] == pytest.approx(0.01 / 3)
+    h, _ = simulate_reference_driver(
+        m, veh, 100.0, driver=d, start_time_s=s["t_driver_start_s"], rtol=1e-10, atol=1e-12
+    )
+    for ours, theirs in (("Y", "Y"), ("psi", "psi"), ("steering_wheel", "delta_sw")):
+        peak = np.max(np.abs(h[theirs]))
+        assert np.max(np.abs(getattr(r, ours) - h[theirs])) < 1e-6 * peak, ours
+
+
+def test_no_delay_reads_the_current_state_and_agrees_with_the_linear_loop():
+    """tau = 0 (the angles and rates of the current stage, no history): against the assembled
+    linear bicycle + driver (driver.assembly, the same law) on a transverse pulse: within 5e-4
+    of the peaks at 3 cm/s2 and about 9x that at 30 cm/s2, the full model's nonlinearity (the
+    oracle's pattern against the same linear loop, tests/test_reference_driver.py)."""
+    from quakedrive.driver.assembly import simulate_bicycle_driver
+
+    veh = get_vehicle("compact", roll="quasi-static")
+    d = get_driver("average", perception_delay_s=0.0, reaction_time_s=0.0)
+    d = dataclasses.replace(d, threshold_acc_m_s2=1e-9)  # from the first motion (t = 1.01 s)
+    errs = []
+    for amp in (3.0, 30.0):
+        m = _pulse(amp, 15.0)
+        t = np.arange(m.y.size) * DT
+        r = simulate(m, veh, 100.0, driver=d)
+        assert r.status == "ok" and r.summary()["t_driver_start_s"] == pytest.approx(1.01)
+        lin = simulate_bicycle_driver(
+            veh, d, 100.0, 15.0, h=DT, start_at_zero=True,
+            ground_acc=lambda x, t=t, y=m.y: float(np.interp(x, t, y / 100.0)),
+        )  # fmt: skip
+        e = [
+            np.max(np.abs(lin["x"][:, i] - getattr(r, k))) / np.max(np.abs(getattr(r, k)))
+            for i, k in ((3, "Y"), (2, "psi"), (5, "steering_wheel"))
+        ]
+        errs.append(max(e))
+    assert errs[0] < 5e-4
+    assert 4.0 < errs[1] / errs[0] < 15.0
+
+
 # -- (d) the drift returns -----------------------------------------------------------------------
 def test_after_moderate_shaking_the_drift_returns_to_the_lane_centre():
     """El Centro-like at 400 cm/s2 then 30 s of still ground: the open loop keeps the yaw angle
