@@ -413,7 +413,7 @@ def run_case(
     relative speed by at most its own speed, so a crawling or standing car (V0 <= vg_peak)
     is never declared spun out by the ground moving under it.  At highway speed v_min = f V0.
 
-    The driver (docs/driver.md D1-D9, D17; "Kernel integration"): its states z, delta_sw are
+    The driver (docs/driver.md D1-D9, D17; section 9): its states z, delta_sw are
     the last two of the state; delta_d = delta_sw / i_s enters the loop of Eq. (17) (D7).  The
     perceived angles and their rates are stored at sub-step starts into a timed delay history
     (one per case, allocated here once), at least H = dt / nsub apart (the base step; the

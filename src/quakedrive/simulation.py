@@ -500,7 +500,8 @@ class Response:
     Every history variable is an attribute (ndarray): ``u, v`` [m/s], ``r`` [rad/s], ``psi``
     [rad], ``X, Y`` [m], ``zeta1, zeta2`` [m], ``zeta1_dot, zeta2_dot`` [m/s], ``delta`` [rad]
     (17), ``beta_11..beta_22`` [rad] (18), ``W_11..W_22`` [N] (15), ``Fy_11..Fy_22`` [N],
-    ``a_lt, a_tr`` [m/s2] (21), ``phi``, ``theta`` [rad] (3), (5), ``body_slip`` [rad] (19a).
+    ``a_lt, a_tr`` [m/s2] (21), ``phi``, ``theta`` [rad] (3), (5), ``body_slip`` [rad] (19a),
+    ``driver_z`` [rad s] and ``steering_wheel`` [rad] (the driver, docs/driver.md; 0 without one).
     """
 
     t: np.ndarray

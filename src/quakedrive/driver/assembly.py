@@ -1,7 +1,8 @@
 """The driver's pieces assembled as the kernel must assemble them, on the linear bicycle car.
 
-An executable specification of the kernel integration (docs/driver.md, "What the kernel
-integration needs"), in plain Python on a small car model so that it runs in a test:
+An executable specification of the kernel integration (docs/driver.md, section 9: the
+compiled kernel follows it, with a timed delay history for its changing step), in plain Python
+on a small car model so that it runs in a test:
 
 - RK4 at a fixed step h; the driver's states z, delta_sw join the car's state;
 - at stage 1 of step k the perceived channels (theta_near, theta_far and their rates at t_k)
