@@ -792,7 +792,8 @@ def evaluate(
 def derivatives(state, gx, gy, gz, p, out, aux) -> None:
     """Time derivative of the state, Eqs. (2), (4), (6), (7), (11) with the loops solved.
 
-    The array form of :func:`evaluate` (the kernel inlines :func:`evaluate` itself).
+    The array form of :func:`evaluate` (the kernel inlines :func:`evaluate` itself), open loop:
+    no driver steer (delta_d = 0) and 0 for the driver states' derivatives.
 
     Parameters
     ----------
