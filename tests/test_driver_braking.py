@@ -88,9 +88,17 @@ def test_rk4_standstill_bound_is_the_stability_limit():
 def test_demand_fades_to_rest_and_waits_for_the_reaction():
     assert braking.brake_demand(0.9, 1.0, 20.0, 0.0, 3.0, 0.5) == 0.0
     assert braking.brake_demand(1.0, 1.0, 20.0, 0.0, 3.0, 0.5) == 3.0
-    assert braking.brake_demand(2.0, 1.0, 0.25, 0.0, 3.0, 0.5) == 1.5
-    assert braking.brake_demand(2.0, 1.0, -0.1, 0.0, 3.0, 0.5) == 0.0  # never pushes back
+    # a x (2 - x) over the last eps, x = (u - u_t)/eps: 3 * 0.5 * 1.5
+    assert braking.brake_demand(2.0, 1.0, 0.25, 0.0, 3.0, 0.5) == 2.25
+    assert braking.brake_demand(2.0, 1.0, 0.5, 0.0, 3.0, 0.5) == 3.0  # continuous at eps
+    # a stop is held: rolling back at 0.1 m/s, x = -0.2: 3 * (-0.2) * 1.8
+    assert braking.brake_demand(2.0, 1.0, -0.1, 0.0, 3.0, 0.5) == pytest.approx(-1.08)
+    assert braking.brake_demand(2.0, 1.0, -2.0, 0.0, 3.0, 0.5) == -3.0
     assert braking.brake_demand(2.0, 1.0, 15.0, 15.0, 3.0, 0.5) == 0.0  # target reached
+    assert braking.brake_demand(2.0, 1.0, 14.0, 15.0, 3.0, 0.5) == 0.0  # no push below it
+    # C1 at x = 1: the slope from below, 3 (2 - 2x)/eps, vanishes there
+    lo = braking.brake_fade(0.5 - 1e-7, 0.0, 3.0, 0.5)
+    assert (3.0 - lo) / 1e-7 == pytest.approx(0.0, abs=1e-5)
 
 
 def test_stop_from_100_kmh_at_03g_is_the_closed_form_within_2_percent():

@@ -162,6 +162,8 @@ RENAMED = {"si_transverse_cm_s": "si_cm_s"}
 #: validity columns of issue 10 (every golden case is within the model's validity: checked below)
 ADDED = {"processing", "valid", "validity", "deck", "ground_pga_transverse_cm_s2"}
 ADDED |= {"t_two_wheel_lift_s"}  # issue 12: a new column (inf/null without a two-wheel lift)
+#: issue 11, braking: new columns (no braking in the golden runs: checked below)
+ADDED |= {"t_stop_s", "distance_m", "final_speed_kmh", "brake_demand_met", "max_wheel_slip_ratio"}
 
 
 def _renamed(obj):
@@ -188,3 +190,5 @@ def test_outputs_equal_the_pre_refactor_numbers(tmp_path, capsys):
     want = _renamed(json.loads(GOLDEN.read_text()))
     _same(_without_added(got), want, "golden")
     assert got["sweep"]["valid"] and all(v is True for v in got["sweep"]["valid"])
+    assert all(v is True for v in got["sweep"]["brake_demand_met"])
+    assert all(v is None for v in got["sweep"]["t_stop_s"])  # inf: no car stopped

@@ -33,21 +33,26 @@ import numpy as np
 from numba import njit, prange
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
+from quakedrive.driver.braking import BRAKE_FADE_SPEED, STOP_SPEED, brake_fade
 from quakedrive.model import (
+    A_ADEM,
     A_ALT,
     A_ALT_NEXT,
     A_ATR,
     A_ATR_NEXT,
     A_BETA,
     A_BODY_BETA,
+    A_BRAKE_SHORT,
     A_CONV,
     A_DELTA,
     A_DELTA_NEXT,
     A_DPK,
+    A_FX,
     A_FY,
     A_ITER,
     A_PHI,
     A_SAT,
+    A_SLIP,
     A_THETA,
     A_W,
     NAUX,
@@ -64,6 +69,7 @@ from quakedrive.model import (
     S_R,
     S_U,
     S_V,
+    S_X,
     S_Y,
     S_Z1,
     S_Z1D,
@@ -74,7 +80,7 @@ from quakedrive.model import (
 )
 from quakedrive.numba_cache import drop_stale_cache
 
-drop_stale_cache(__file__, ("model.py", "tyre.py"))
+drop_stale_cache(__file__, ("model.py", "tyre.py", "driver/braking.py"))
 
 # -- summary slots ------------------------------------------------------------------------
 (
@@ -99,8 +105,13 @@ drop_stale_cache(__file__, ("model.py", "tyre.py"))
     K_N_EVAL,
     K_SUM_ITER,
     K_MAX_NSUB,  # most sub-steps taken in one record interval (dt_sim_s = dt / it)
-) = range(21)
-NSUM = 21
+    K_T_STOP,  # first time the speed relative to the road fell to STOP_SPEED [s] (inf: never)
+    K_DIST,  # X at the last monitored time [m]: distance travelled along the road
+    K_FINAL_SPEED,  # sqrt(u^2 + v^2) at the last monitored time [m/s]
+    K_MAX_SLIP,  # max |wheel slip ratio| at the record samples [-]
+    K_N_BRAKE_SHORT,  # evaluations in which a wheel's braking share exceeded its peak
+) = range(26)
+NSUM = 26
 
 #: kernel status codes; STATUS_UNSTABLE: the step control would need more than NSUB_MAX
 #: sub-steps per sample interval (the case stops, like a failed one)
@@ -122,7 +133,8 @@ E_SPIN = 8
 E_LOOP = 9
 E_SLOW = 10  # the low-speed regularisation of the slip angles became active
 E_SIDE = 11  # both tyres of one side (11 and 21, or 12 and 22) at zero load: rollover onset
-NEV = 12
+E_BRAKE = 12  # a wheel's braking share exceeded its peak Dx (10c): the demand is not met
+NEV = 13
 TYRES = ("11", "12", "21", "22")
 
 # -- history columns: the state, then these aux entries -----------------------------------
@@ -131,7 +143,10 @@ HIST_AUX = np.array(
     + [A_BETA + i for i in range(4)]
     + [A_W + i for i in range(4)]
     + [A_FY + i for i in range(4)]
-    + [A_ALT, A_ATR, A_PHI, A_THETA, A_BODY_BETA],
+    + [A_ALT, A_ATR, A_PHI, A_THETA, A_BODY_BETA]
+    + [A_FX + i for i in range(4)]
+    + [A_SLIP + i for i in range(4)]
+    + [A_ADEM],
     dtype=np.int64,
 )
 NHIST = NSTATE + HIST_AUX.size
@@ -141,6 +156,7 @@ NHIST = NSTATE + HIST_AUX.size
 def _init_summary(summ, ev, env) -> None:
     summ[:] = 0.0
     summ[K_MIN_W] = np.inf
+    summ[K_T_STOP] = np.inf
     ev[:] = -1.0
     env[:] = 0.0
 
@@ -176,6 +192,10 @@ def _monitor(t, y, aux, summ, ev) -> None:
     summ[K_MAX_PHI] = max(summ[K_MAX_PHI], abs(aux[A_PHI]))
     summ[K_MAX_DELTA] = max(summ[K_MAX_DELTA], abs(aux[A_DELTA]))
     summ[K_T_END] = t
+    summ[K_DIST] = y[S_X]
+    summ[K_FINAL_SPEED] = math.sqrt(y[S_U] * y[S_U] + y[S_V] * y[S_V])
+    for i in range(4):
+        summ[K_MAX_SLIP] = max(summ[K_MAX_SLIP], abs(aux[A_SLIP + i]))
 
 
 @njit(cache=True, error_model="numpy")
@@ -212,7 +232,7 @@ def substeps(y, aux, nsub, dt, p) -> int:
 
 @njit(cache=True, error_model="numpy")
 def run_case(
-    gx, gy, gz, dt, nsub, scale, v0, vg_peak, p, env_dt, history, hist, summ, env, ev
+    gx, gy, gz, dt, nsub, scale, v0, vg_peak, p, env_dt, history, hist, summ, env, ev, bp
 ) -> None:
     """Integrate one case; results go into ``summ`` (NSUM,), ``env``, ``ev`` (NEV,) and, if
     ``history``, ``hist`` (n, NHIST).
@@ -238,6 +258,9 @@ def run_case(
         :func:`run_batch`).
     env_dt : float
         Interval of the |Y| envelope [s]; ``env`` has one entry per multiple of it.
+    bp : ndarray (3,)
+        Braking (docs/driver.md D10): t_brake [s] (inf: no braking), the deceleration demand
+        a [m/s2] and the target speed u_t [m/s].
 
     Notes
     -----
@@ -246,11 +269,18 @@ def run_case(
     out in this function: an array passed into an inlined function costs two atomic
     reference-count operations per call, which were a fifth of the run time.
 
+    Braking: the demand :func:`quakedrive.driver.braking.brake_fade` of the stage's u is
+    passed to ``evaluate`` at every stage from t_brake on; the sub-step that contains t_brake
+    is split there into two RK4 steps, so that the onset (a jump of the deceleration) falls on
+    a step boundary whatever the step.  The fade's slope 2 a/eps enters the step control.
+
     Spin-out: |body slip| > spin_out_beta, or the speed below v_min = min(f V0, V0 - |scale|
     vg_peak) (f = min_speed_fraction).  The second term keeps the speed test for what it
     means, speed lost to sliding tyres: with free-rolling tyres the ground can change the
     relative speed by at most its own speed, so a crawling or standing car (V0 <= vg_peak)
     is never declared spun out by the ground moving under it.  At highway speed v_min = f V0.
+    While braking V0 is replaced by the speed the demand alone leaves, u_cmd(t) = max(min(u_t,
+    V0), V0 - a (t - t_brake)): commanded braking is never a spin-out (docs/driver.md, sec. 5).
     """
     n = gx.size
     nenv = env.size
@@ -261,7 +291,8 @@ def run_case(
     aux = np.zeros(NAUX)
     y[S_U] = v0
     spin_beta = p[P_SPIN_BETA]
-    v_min = min(p[P_MIN_SPEED_FRACTION] * v0, v0 - abs(scale) * vg_peak)
+    f_min = p[P_MIN_SPEED_FRACTION]
+    v_min = min(f_min * v0, v0 - abs(scale) * vg_peak)
     u_reg = p[P_U_REG]
     half_d = 0.5 * p[P_D]
     status = STATUS_OK
@@ -269,20 +300,30 @@ def run_case(
     max_y = 0.0
     rows = 0
     eps_t = 1e-9 * dt
+    t_b = bp[0]
+    a_b = bp[1]
+    u_t = bp[2]
+    braking = t_b < np.inf
+    nsub_b = nsub  # least sub-steps: the fade of the demand is a mode of rate 2 a/eps
+    if braking:
+        need_b = 2.0 * a_b / BRAKE_FADE_SPEED * dt / (STEP_SAFETY * RK4_REAL_STABILITY)
+        nsub_b = max(nsub, int(math.ceil(need_b)))
+    sp_prev = t_prev = 0.0
+    n_short = 0.0
     have_prev = False
     w0d = w0l = w0t = 0.0
     w1d = w1l = w1t = 0.0
     n_eval = sum_iter = max_iter = n_fail = 0.0
     f = ts = 0.0
     k = 0
-    nk = nsub  # sub-steps of this interval
+    nk = nsub_b  # sub-steps of this interval
     h = dt / nk
     rh = 1.0  # step ratio h / h_previous for the warm-start predictor
-    max_nk = nsub
+    max_nk = nsub_b
     while k < n:
         last = k == n - 1
         if not last:
-            nk_new = substeps(y, aux, nsub, dt, p)
+            nk_new = substeps(y, aux, nsub_b, dt, p)
             if nk_new > NSUB_MAX:
                 status = STATUS_UNSTABLE  # values up to the last sample, like a failed case
                 break
@@ -305,127 +346,175 @@ def run_case(
         for s in range(ns):
             f0 = s / nk
             t = (k + f0) * dt
-            for stage in range(4):
-                if stage == 0:  # the derivative at the current state (time t)
-                    f = f0
-                    ts = t
+            # braking from t_b: on for the whole sub-step, off, or split at t_b (two parts)
+            brake_on = braking and t_b <= t + eps_t
+            nparts = 1
+            if braking and not brake_on and not last and t_b < t + h - eps_t:
+                nparts = 2
+            for part in range(nparts):
+                tp = t
+                hp = h
+                if nparts == 2:
+                    if part == 0:
+                        hp = t_b - t
+                    else:
+                        tp = t_b
+                        hp = t + h - t_b
+                        brake_on = True
+                for stage in range(4):
+                    if stage == 0:  # the derivative at the current state (time tp)
+                        f = f0 if part == 0 else (tp - k * dt) / dt
+                        ts = tp
+                        for i in range(NSTATE):
+                            yt[i] = y[i]
+                    elif stage == 1:  # t + h/2
+                        if nparts == 1:
+                            f = (s + 0.5) / nk
+                            ts = t + 0.5 * h
+                        else:
+                            ts = tp + 0.5 * hp
+                            f = (ts - k * dt) / dt
+                        for i in range(NSTATE):
+                            yt[i] = y[i] + 0.5 * hp * ks[0, i]
+                        if have_prev:  # linear predictor from the previous sub-step
+                            if rh == 1.0:  # same step h (always at constant sub-step count)
+                                aux[A_DELTA_NEXT] = w1d + 0.5 * (w1d - w0d)
+                                aux[A_ALT_NEXT] = w1l + 0.5 * (w1l - w0l)
+                                aux[A_ATR_NEXT] = w1t + 0.5 * (w1t - w0t)
+                            else:  # the step changed: extrapolate by h/2 over the old step
+                                aux[A_DELTA_NEXT] = w1d + 0.5 * rh * (w1d - w0d)
+                                aux[A_ALT_NEXT] = w1l + 0.5 * rh * (w1l - w0l)
+                                aux[A_ATR_NEXT] = w1t + 0.5 * rh * (w1t - w0t)
+                                rh = 1.0
+                        w0d, w0l, w0t = w1d, w1l, w1t
+                        have_prev = True
+                    elif stage == 2:  # t + h/2 again, warm start: the solution of stage 1
+                        for i in range(NSTATE):
+                            yt[i] = y[i] + 0.5 * hp * ks[1, i]
+                    else:  # t + h; predictor for t + h from t and t + h/2
+                        if nparts == 1:
+                            f = (s + 1.0) / nk
+                            ts = t + h
+                        else:
+                            ts = tp + hp
+                            f = (ts - k * dt) / dt
+                        for i in range(NSTATE):
+                            yt[i] = y[i] + hp * ks[2, i]
+                        aux[A_DELTA_NEXT] = 2.0 * aux[A_DELTA_NEXT] - w1d
+                        aux[A_ALT_NEXT] = 2.0 * aux[A_ALT_NEXT] - w1l
+                        aux[A_ATR_NEXT] = 2.0 * aux[A_ATR_NEXT] - w1t
+                    a_dem = 0.0
+                    if brake_on:  # the driver's demand at this stage's speed (D10)
+                        a_dem = brake_fade(yt[S_U], u_t, a_b, BRAKE_FADE_SPEED)
+                    ds, ax = evaluate(
+                        yt[S_U],
+                        yt[S_V],
+                        yt[S_R],
+                        yt[S_PSI],
+                        yt[S_Z1],
+                        yt[S_Z1D],
+                        yt[S_Z2],
+                        yt[S_Z2D],
+                        yt[S_PHI],
+                        yt[S_PHID],
+                        gx0 + dgx * f,
+                        gy0 + dgy * f,
+                        gz0 + dgz * f,
+                        p,
+                        aux[A_DELTA_NEXT],
+                        aux[A_ALT_NEXT],
+                        aux[A_ATR_NEXT],
+                        a_dem,
+                    )
                     for i in range(NSTATE):
-                        yt[i] = y[i]
-                elif stage == 1:  # t + h/2
-                    f = (s + 0.5) / nk
-                    ts = t + 0.5 * h
-                    for i in range(NSTATE):
-                        yt[i] = y[i] + 0.5 * h * ks[0, i]
-                    if have_prev:  # linear predictor from the previous sub-step
-                        if rh == 1.0:  # same step h (always at constant sub-step count)
-                            aux[A_DELTA_NEXT] = w1d + 0.5 * (w1d - w0d)
-                            aux[A_ALT_NEXT] = w1l + 0.5 * (w1l - w0l)
-                            aux[A_ATR_NEXT] = w1t + 0.5 * (w1t - w0t)
-                        else:  # the step changed: extrapolate by h/2 over the old step
-                            aux[A_DELTA_NEXT] = w1d + 0.5 * rh * (w1d - w0d)
-                            aux[A_ALT_NEXT] = w1l + 0.5 * rh * (w1l - w0l)
-                            aux[A_ATR_NEXT] = w1t + 0.5 * rh * (w1t - w0t)
-                            rh = 1.0
-                    w0d, w0l, w0t = w1d, w1l, w1t
-                    have_prev = True
-                elif stage == 2:  # t + h/2 again, warm start: the solution of stage 1
-                    for i in range(NSTATE):
-                        yt[i] = y[i] + 0.5 * h * ks[1, i]
-                else:  # t + h; predictor for t + h from t and t + h/2
-                    f = (s + 1.0) / nk
-                    ts = t + h
-                    for i in range(NSTATE):
-                        yt[i] = y[i] + h * ks[2, i]
-                    aux[A_DELTA_NEXT] = 2.0 * aux[A_DELTA_NEXT] - w1d
-                    aux[A_ALT_NEXT] = 2.0 * aux[A_ALT_NEXT] - w1l
-                    aux[A_ATR_NEXT] = 2.0 * aux[A_ATR_NEXT] - w1t
-                ds, ax = evaluate(
-                    yt[S_U],
-                    yt[S_V],
-                    yt[S_R],
-                    yt[S_PSI],
-                    yt[S_Z1],
-                    yt[S_Z1D],
-                    yt[S_Z2],
-                    yt[S_Z2D],
-                    yt[S_PHI],
-                    yt[S_PHID],
-                    gx0 + dgx * f,
-                    gy0 + dgy * f,
-                    gz0 + dgz * f,
-                    p,
-                    aux[A_DELTA_NEXT],
-                    aux[A_ALT_NEXT],
-                    aux[A_ATR_NEXT],
-                )
-                for i in range(NSTATE):
-                    ks[stage, i] = ds[i]
-                for i in range(NAUX):
-                    aux[i] = ax[i]
-                # every evaluation: loop failures and tyre events (no force is ever zeroed
-                # without a flag), iteration counts
-                if ax[A_CONV] == 0.0:
-                    n_fail += 1.0
-                    if ev[E_LOOP] < 0.0:
-                        ev[E_LOOP] = ts
-                for i in range(4):
-                    if ax[A_W + i] <= 0.0 and ev[E_LIFT + i] < 0.0:
-                        ev[E_LIFT + i] = ts
-                    if ax[A_SAT + i] != 0.0 and ev[E_SAT + i] < 0.0:
-                        ev[E_SAT + i] = ts
-                if ev[E_SIDE] < 0.0 and (
-                    (ax[A_W] <= 0.0 and ax[A_W + 2] <= 0.0)
-                    or (ax[A_W + 1] <= 0.0 and ax[A_W + 3] <= 0.0)
-                ):
-                    ev[E_SIDE] = ts
-                n_eval += 1.0
-                sum_iter += ax[A_ITER]
-                max_iter = max(max_iter, ax[A_ITER])
-                if stage == 0:
-                    # loop unknowns at t (for the warm-start predictors of the later stages)
-                    w1d, w1l, w1t = ax[A_DELTA_NEXT], ax[A_ALT_NEXT], ax[A_ATR_NEXT]
-                    # non-finite state or derived quantity: x * 0 is 0 unless x is inf/nan
-                    z = 0.0
-                    for i in range(NSTATE):
-                        z += y[i] * 0.0
+                        ks[stage, i] = ds[i]
                     for i in range(NAUX):
-                        z += aux[i] * 0.0
-                    if not math.isfinite(z):
-                        status = STATUS_FAILED
-                        stop = True
-                        break
-                    if s == 0:  # a record sample: monitor, envelope, history row
-                        _monitor(t, y, aux, summ, ev)
-                        ay = abs(y[S_Y])
-                        if ay > max_y:
-                            max_y = ay
-                        while ie < nenv and t >= ie * env_dt - eps_t:
-                            env[ie] = max_y
-                            ie += 1
-                        if history:
-                            _write_row(hist, k, y, aux)
-                        rows = k + 1
-                    # the true speed (A_SPEED is the regularised one of the slip angles)
-                    speed = math.sqrt(y[S_U] * y[S_U] + y[S_V] * y[S_V])
-                    if ev[E_SLOW] < 0.0 and (
-                        abs(y[S_U]) < u_reg or speed - half_d * abs(y[S_R]) < u_reg
+                        aux[i] = ax[i]
+                    # every evaluation: loop failures and tyre events (no force is ever zeroed
+                    # without a flag), iteration counts
+                    if ax[A_CONV] == 0.0:
+                        n_fail += 1.0
+                        if ev[E_LOOP] < 0.0:
+                            ev[E_LOOP] = ts
+                    for i in range(4):
+                        if ax[A_W + i] <= 0.0 and ev[E_LIFT + i] < 0.0:
+                            ev[E_LIFT + i] = ts
+                        if ax[A_SAT + i] != 0.0 and ev[E_SAT + i] < 0.0:
+                            ev[E_SAT + i] = ts
+                    if ev[E_SIDE] < 0.0 and (
+                        (ax[A_W] <= 0.0 and ax[A_W + 2] <= 0.0)
+                        or (ax[A_W + 1] <= 0.0 and ax[A_W + 3] <= 0.0)
                     ):
-                        ev[E_SLOW] = t
-                    if abs(ax[A_BODY_BETA]) > spin_beta or speed < v_min:
-                        status = STATUS_SPIN
-                        ev[E_SPIN] = t
-                        if s != 0:  # the state at the spin-out enters the maxima, not the history
+                        ev[E_SIDE] = ts
+                    if ax[A_BRAKE_SHORT] != 0.0:
+                        n_short += 1.0
+                        if ev[E_BRAKE] < 0.0:
+                            ev[E_BRAKE] = ts
+                    n_eval += 1.0
+                    sum_iter += ax[A_ITER]
+                    max_iter = max(max_iter, ax[A_ITER])
+                    if stage == 0:
+                        # loop unknowns at t (for the warm-start predictors of the later stages)
+                        w1d, w1l, w1t = ax[A_DELTA_NEXT], ax[A_ALT_NEXT], ax[A_ATR_NEXT]
+                        # non-finite state or derived quantity: x * 0 is 0 unless x is inf/nan
+                        z = 0.0
+                        for i in range(NSTATE):
+                            z += y[i] * 0.0
+                        for i in range(NAUX):
+                            z += aux[i] * 0.0
+                        if not math.isfinite(z):
+                            status = STATUS_FAILED
+                            stop = True
+                            break
+                        if s == 0 and part == 0:  # a record sample: monitor, envelope, history
                             _monitor(t, y, aux, summ, ev)
-                            max_y = max(max_y, abs(y[S_Y]))
-                        stop = True
-                        break
-                    if last:
-                        stop = True
-                        break
+                            ay = abs(y[S_Y])
+                            if ay > max_y:
+                                max_y = ay
+                            while ie < nenv and t >= ie * env_dt - eps_t:
+                                env[ie] = max_y
+                                ie += 1
+                            if history:
+                                _write_row(hist, k, y, aux)
+                            rows = k + 1
+                        # the true speed (A_SPEED is the regularised one of the slip angles)
+                        speed = math.sqrt(y[S_U] * y[S_U] + y[S_V] * y[S_V])
+                        if summ[K_T_STOP] == np.inf and speed <= STOP_SPEED:
+                            # at rest relative to the road: linear between the step starts
+                            summ[K_T_STOP] = tp
+                            if sp_prev > STOP_SPEED:
+                                summ[K_T_STOP] = t_prev + (tp - t_prev) * (
+                                    (sp_prev - STOP_SPEED) / (sp_prev - speed)
+                                )
+                        sp_prev = speed
+                        t_prev = tp
+                        if ev[E_SLOW] < 0.0 and (
+                            abs(y[S_U]) < u_reg or speed - half_d * abs(y[S_R]) < u_reg
+                        ):
+                            ev[E_SLOW] = tp
+                        vm = v_min
+                        if tp >= t_b:  # braking: against the speed the demand alone leaves
+                            u_cmd = max(min(u_t, v0), v0 - a_b * (tp - t_b))
+                            vm = min(f_min * u_cmd, u_cmd - abs(scale) * vg_peak)
+                        if abs(ax[A_BODY_BETA]) > spin_beta or speed < vm:
+                            status = STATUS_SPIN
+                            ev[E_SPIN] = tp
+                            if s != 0 or part != 0:  # the state enters the maxima, not the rows
+                                _monitor(tp, y, aux, summ, ev)
+                                max_y = max(max_y, abs(y[S_Y]))
+                            stop = True
+                            break
+                        if last:
+                            stop = True
+                            break
+                if stop:
+                    break
+                for i in range(NSTATE):
+                    y[i] = y[i] + (hp / 6.0) * (
+                        ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
+                    )
             if stop:
                 break
-            for i in range(NSTATE):
-                y[i] = y[i] + (h / 6.0) * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
         if status != STATUS_OK:
             break
         k += 1
@@ -441,11 +530,12 @@ def run_case(
     summ[K_STATUS] = status
     summ[K_N_ROWS] = rows
     summ[K_MAX_NSUB] = max_nk
+    summ[K_N_BRAKE_SHORT] = n_short
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def run_batch(
-    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, bp
 ):
     """Integrate every case ``c`` (``scales[c]``, ``speeds[c]`` [m/s]) in parallel.
 
@@ -453,7 +543,8 @@ def run_batch(
     :func:`run_case`).
 
     ``summ`` (ncase, NSUM), ``env`` (ncase, nenv), ``ev`` (ncase, NEV); ``hist`` is
-    (ncase, n, NHIST) in history mode, else a (1, 1, NHIST) dummy.
+    (ncase, n, NHIST) in history mode, else a (1, 1, NHIST) dummy; ``bp`` (3,) the braking
+    parameters of every case (t_brake [s], inf: none; a [m/s2]; u_t [m/s]; :func:`run_case`).
     """
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
@@ -479,4 +570,5 @@ def run_batch(
             summ[c],
             env[c],
             ev[c],
+            bp,
         )

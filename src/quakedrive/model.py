@@ -148,7 +148,10 @@ A_DELTA_NEXT = 34  # next iterate of delta: the warm start of the next evaluatio
 A_FP = 35  # body-axis front forces F'x11, F'y11, F'x12, F'y12 [N] (Eq. 11)
 A_ALT_NEXT = 39  # next iterate of a_LT [m/s2]: warm start of the next evaluation
 A_ATR_NEXT = 40  # next iterate of a_TR [m/s2]: warm start of the next evaluation
-NAUX = 41
+A_SLIP = 41  # 4 wheel slip ratios [-]: eq. (10) inverse under braking (D12), else P_SLIP
+A_BRAKE_SHORT = 45  # 1 if a wheel's braking share exceeded its peak Dx (10c): demand not met
+A_ADEM = 46  # the driver's deceleration demand a_dem [m/s2] (D10), 0 without braking
+NAUX = 47
 
 
 def pack_parameters(
@@ -529,7 +532,70 @@ def tyre_eval(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
+def brake_wheel(f_dem: float, w_n: float, w_sum: float, p):
+    """One wheel's braking force under the driver's demand (docs/driver.md D11, D13).
+
+    ``f_dem`` = -m2 a_dem [N] is the total longitudinal force demanded, shared in proportion
+    to the wheel's load ``w_n`` among the loaded wheels (``w_sum`` = sum of max(W, 0)) [N]:
+    the ideal distribution, equal friction use on every wheel (D11).  The share is limited by
+    the longitudinal peak Dx = (b1 W + b2) W of eq. (10c) (an anti-lock brake holds the wheel
+    at its peak slip).  Returns ``(Fx [N], ellipse, dFx/dW [-], short)``: ``ellipse`` =
+    sqrt(1 - (Fx/Dx)^2), the factor of the friction ellipse on the lateral force (D13);
+    ``dFx/dW`` the slope for the Newton step of :func:`solve_loop`; ``short`` = 1 when the
+    share exceeded Dx (the demand is not met), or no wheel touches the road.
+    """
+    if w_sum <= 0.0:
+        return 0.0, 1.0, 0.0, 1.0
+    if w_n <= 0.0:
+        return 0.0, 1.0, 0.0, 0.0  # a lifted wheel gets no share (its load is 0)
+    k = p[P_NEWTONS_PER_UNIT]
+    w = w_n * p[P_UNITS_PER_NEWTON]
+    dx = (p[P_B1] * w + p[P_B2]) * w * k  # (10c) [N]
+    f = f_dem * w_n / w_sum  # (D11)
+    if dx <= 0.0:
+        return 0.0, 0.0, 0.0, 1.0
+    if abs(f) >= dx:  # held at the peak of eq. (10)
+        short = 1.0 if abs(f) > dx else 0.0
+        slope = 2.0 * p[P_B1] * w + p[P_B2]  # dDx/dW [-]
+        if f < 0.0:
+            return -dx, 0.0, -slope, short
+        return dx, 0.0, slope, short
+    q = f / dx
+    return f, math.sqrt(1.0 - q * q), f_dem / w_sum, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def brake_slip(fx_n: float, w_n: float, p) -> float:
+    """Slip ratio [-] at which eq. (10) gives ``fx_n`` [N] on its rising branch (D12).
+
+    With the fraction q = |Fx|/Dx <= 1 of the peak (10c): the phase of eq. (8a) must be
+    phi = tan(arcsin(q)/C); for E = 0 it is phi = B s, else phi = z - E (z - arctan z) with
+    z = B s, solved by Newton's method (dphi/dz = 1 - E + E/(1 + z^2) > 0 for E < 1: monotone)
+    to 1e-15 relative.  Negative Fx (braking) gives a negative slip; 0 for zero force or load.
+    """
+    if fx_n == 0.0 or w_n <= 0.0:
+        return 0.0
+    k = p[P_NEWTONS_PER_UNIT]
+    w = w_n * p[P_UNITS_PER_NEWTON]
+    bx, cx, dx, _ = longitudinal_coefficients(
+        w, p[P_B1], p[P_B2], p[P_B3], p[P_B4], p[P_B5], p[P_CLONG]
+    )
+    q = min(1.0, abs(fx_n) / (dx * k))
+    phi = math.tan(math.asin(q) / cx)
+    e = p[P_ELONG]
+    z = phi
+    if e != 0.0:
+        for _ in range(50):
+            dz = (z - e * (z - math.atan(z)) - phi) / (1.0 - e + e / (1.0 + z * z))
+            z -= dz
+            if abs(dz) <= 1e-15 * abs(z):
+                break
+    s = z / bx
+    return -s if fx_n < 0.0 else s
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0, a_dem=0.0):
     """Solve the algebraic loops at one instant.
 
     Unknowns x = (delta, a_LT, a_TR): the steer angle of Eq. (17) (through the slip angles 18)
@@ -551,12 +617,18 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
     (``tol`` = ``p[P_TOL]``), or after ``p[P_MAXIT]`` iterations (then ``conv = 0``).
 
     Returns ``(delta, a_LT, a_TR, W, beta, Fy, Fx, D, sat, iterations, conv, F'_front,
-    next)``: the steer angle the tyres of the last iterate were evaluated at, the force sums
-    (21) of that iterate (so the derivatives are consistent with the forces), 4-tuples per
-    wheel (11, 12, 21, 22) of loads (15), slip angles (18), forces, peaks D and saturation
-    flags, (F'x11, F'y11, F'x12, F'y12), and the next iterate (delta, a_LT, a_TR), the warm
-    start of the next call.  ``p`` is the packed parameters as an array or (in the kernel) a
-    tuple.
+    next, slip, short)``: the steer angle the tyres of the last iterate were evaluated at,
+    the force sums (21) of that iterate (so the derivatives are consistent with the forces),
+    4-tuples per wheel (11, 12, 21, 22) of loads (15), slip angles (18), forces, peaks D and
+    saturation flags, (F'x11, F'y11, F'x12, F'y12), the next iterate (delta, a_LT, a_TR)
+    (the warm start of the next call), the wheel slip ratios and the flag ``short`` (braking
+    demand not met).  ``p`` is the packed parameters as an array or (in the kernel) a tuple.
+
+    Braking (``a_dem`` [m/s2] != 0, docs/driver.md D10-D13): the longitudinal forces are the
+    demanded shares -m2 a_dem W_ij / sum W of the loads of the current iterate, each limited
+    by its peak Dx (10c) (:func:`brake_wheel`), and Fy and SAT are scaled by the friction
+    ellipse sqrt(1 - (Fx/Dx)^2); the slip ratios come from :func:`brake_slip` at the end.
+    ``a_dem`` = 0 is the paper's path (fixed slip ratio ``P_SLIP``), operation for operation.
 
     ``gxl``, ``gyl`` are the ground accelerations in body axes (x'' cos psi + y'' sin psi,
     -x'' sin psi + y'' cos psi) [m/s2], used by the ``relative`` load-transfer option.
@@ -599,6 +671,9 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
     # -J^-1 (fixed point: identity)
     i11 = i22 = i33 = 1.0
     i12 = i13 = i21 = i23 = i31 = i32 = 0.0
+    braking = a_dem != 0.0
+    f_dem = -m2 * a_dem  # total longitudinal force demanded [N] (D11)
+    short = 0.0
     while it < maxit:
         it += 1
         if relative:  # Eq. (13) as printed: u' - r v = a_LT - gxl, v' + r u = a_TR - gyl
@@ -617,6 +692,30 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
         )
         fy21, fx21, _, _, d21, s21, _, yw21, xw21, _ = tyre_eval_full(g21, w21, p, first)
         fy22, fx22, _, _, d22, s22, _, yw22, xw22, _ = tyre_eval_full(g22, w22, p, first)
+        if braking:  # the demand's shares replace the fixed slip ratio (D11), ellipse (D13)
+            wsum = max(w11, 0.0) + max(w12, 0.0) + max(w21, 0.0) + max(w22, 0.0)
+            fx11, e11, xw11, sh11 = brake_wheel(f_dem, w11, wsum, p)
+            fx12, e12, xw12, sh12 = brake_wheel(f_dem, w12, wsum, p)
+            fx21, e21, xw21, sh21 = brake_wheel(f_dem, w21, wsum, p)
+            fx22, e22, xw22, sh22 = brake_wheel(f_dem, w22, wsum, p)
+            short = max(max(sh11, sh12), max(sh21, sh22))
+            fy11 *= e11
+            fy12 *= e12
+            fy21 *= e21
+            fy22 *= e22
+            t11 *= e11  # SAT = t Y with the reduced Y
+            t12 *= e12
+            if first:  # the slopes at fixed ellipse factors (the chord Jacobian may be rough)
+                q11 *= e11
+                q12 *= e12
+                y11 *= e11
+                y12 *= e12
+                yw11 *= e11
+                yw12 *= e12
+                yw21 *= e21
+                yw22 *= e22
+                tw11 *= e11
+                tw12 *= e12
         sd, cd = sin_cos(delta)
         fpx11 = fx11 * cd - fy11 * sd  # body-axis forces, Eq. (11)
         fpy11 = fx11 * sd + fy11 * cd
@@ -674,6 +773,13 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
         if done:
             conv = 1.0
             break
+    if braking:  # the slip that delivers each force, eq. (10) inverted (D12): an output
+        sl11 = brake_slip(fx11, w11, p)
+        sl12 = brake_slip(fx12, w12, p)
+        sl21 = brake_slip(fx21, w21, p)
+        sl22 = brake_slip(fx22, w22, p)
+    else:
+        sl11 = sl12 = sl21 = sl22 = p[P_SLIP]
     return (
         delta_used,  # the steer angle the forces were computed with
         alt_sum,  # the body-axis sums of those forces (21)
@@ -688,17 +794,22 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0):
         conv,
         (fpx11, fpy11, fpx12, fpy12),
         (delta, alt, atr),  # the next iterate: warm start of the next call
+        (sl11, sl12, sl21, sl22),
+        short,
     )
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def evaluate(u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, alt0, atr0):
+def evaluate(
+    u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, alt0, atr0, a_dem=0.0
+):
     """Time derivative of the state with the loops solved, on scalars (the kernel's form).
 
     Eqs. (2), (4), (6), (7), (11), (16), (15), (19) around :func:`solve_loop`; the arguments
     are the state (u, v, r, psi, zeta1, zeta1', zeta2, zeta2', roll, roll rate; X, Y do not
     enter), the ground
-    acceleration, the parameters and the warm start of the loop.  Returns ``(dstate, aux)``:
+    acceleration, the parameters, the warm start of the loop and the driver's deceleration
+    demand ``a_dem`` [m/s2] (D10; 0: no braking, the paper's path).  Returns ``(dstate, aux)``:
     the NSTATE-tuple of the derivative and the NAUX-tuple of the derived quantities in the
     order of the ``A_*`` indices.  Pure: no array is passed or written, so that the compiled
     kernel can inline it without reference counting.
@@ -717,8 +828,8 @@ def evaluate(u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, a
     if roll:
         h_r = h - p[P_HRC]  # c.g. height over the roll axis
         wsus = roll_moment_transfer(phi, phid, m2, h_r, p[P_KPHI], p[P_CPHI], p[P_D])
-    delta, alt, atr, w, b, fy, fx, dpk, sat, it, conv, fp, nxt = solve_loop(
-        beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus
+    delta, alt, atr, w, b, fy, fx, dpk, sat, it, conv, fp, nxt, slip, short = solve_loop(
+        beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus, a_dem
     )
     # body-axis forces of the converged iterate (computed with delta); rear not steered
     if roll:
@@ -768,6 +879,8 @@ def evaluate(u, v, r, psi, z1, z1d, z2, z2d, phi, phid, gx, gy, gz, p, delta0, a
         )
         + fp  # A_FP
         + (nxt[1], nxt[2])  # A_ALT_NEXT, A_ATR_NEXT
+        + slip  # A_SLIP
+        + (short, a_dem)  # A_BRAKE_SHORT, A_ADEM
     )
     return dstate, aux
 

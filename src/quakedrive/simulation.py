@@ -25,6 +25,7 @@ from quakedrive import indices
 from quakedrive import kernel as K
 from quakedrive import model as M
 from quakedrive import progress as _progress
+from quakedrive.driver.braking import BrakingScenario, kernel_parameters
 from quakedrive.errors import ParameterError
 from quakedrive.lists import finite_number as _finite_number
 from quakedrive.model import STATE_NAMES, pack_parameters
@@ -60,6 +61,15 @@ _AUX_NAMES = (
     ("phi", "rad"),
     ("theta", "rad"),
     ("body_slip", "rad"),
+    ("Fx_11", "n"),
+    ("Fx_12", "n"),
+    ("Fx_21", "n"),
+    ("Fx_22", "n"),
+    ("slip_11", "ratio"),
+    ("slip_12", "ratio"),
+    ("slip_21", "ratio"),
+    ("slip_22", "ratio"),
+    ("brake_demand", "m_s2"),
 )
 _STATE_UNITS = ("m_s", "m_s", "rad_s", "rad", "m", "m", "m", "m_s", "m", "m_s", "rad", "rad_s")
 #: history variables (name, unit) in the kernel's column order
@@ -142,8 +152,9 @@ def _scales(scales) -> np.ndarray:
     return out
 
 
-def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, progress):
-    """Run the kernel over the cases (scale_c, speed_c); returns arrays."""
+def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, progress, bp):
+    """Run the kernel over the cases (scale_c, speed_c); ``bp`` the braking parameters
+    (:func:`quakedrive.driver.braking.kernel_parameters`); returns arrays."""
     dt, gx, gy, gz = _check_motion(motion)
     p = pack_parameters(veh, tol, maxit, slip_speed_floor=M.SLIP_SPEED_FLOOR)
     nsub = _base_substeps(veh, dt, dt_sim)
@@ -176,6 +187,7 @@ def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, p
             summ[i0:i1],
             env[i0:i1],
             ev[i0:i1],
+            bp,
         )
         if progress is not None:
             progress(i1, ncase, "simulating")
@@ -254,6 +266,9 @@ def _events(ev_row: np.ndarray) -> list[dict]:
         out.append({"type": "low-speed", "time_s": float(ev_row[K.E_SLOW]), "tyre": None})
     if ev_row[K.E_SIDE] >= 0:
         out.append({"type": "two-wheel-lift", "time_s": float(ev_row[K.E_SIDE]), "tyre": None})
+    if ev_row[K.E_BRAKE] >= 0:
+        t = float(ev_row[K.E_BRAKE])
+        out.append({"type": "brake-demand-not-met", "time_s": t, "tyre": None})
     out.sort(key=lambda e: (e["time_s"], e["type"], e["tyre"] or ""))
     return out
 
@@ -291,7 +306,8 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
         msgs.append(
             f"spin-out at t = {t_end:.3f} s (|body slip| > "
             f"{math.degrees(veh.spin_out_beta):g} deg, or speed < "
-            f"{100 * veh.min_speed_fraction:g} % of V0 and lost to the tyres); values up to then"
+            f"{100 * veh.min_speed_fraction:g} % of V0, or of the speed the braking demand "
+            "leaves, and lost to the tyres); values up to then"
         )
     if nfail:
         msgs.append(
@@ -321,6 +337,12 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
         status = "lift-off"
     else:
         status = "ok"
+    if ev_row[K.E_BRAKE] >= 0:
+        msgs.append(
+            "brake demand not met: a wheel's share exceeded its peak force (eq. 10c) in "
+            f"{int(s[K.K_N_BRAKE_SHORT])} evaluations, first at t = "
+            f"{float(ev_row[K.E_BRAKE]):.3f} s (held at the peak)"
+        )
     if ev_row[K.E_SLOW] >= 0:
         msgs.append(
             f"slip angles regularised below {M.SLIP_SPEED_FLOOR:g} m/s from t = "
@@ -356,6 +378,12 @@ def _summary_row(motion, veh, scale, speed_kmh, s, env_row, ev_row, dt_sim, nsub
         # the first time of an empty set: +inf if never (null in JSON)
         "t_two_wheel_lift_s": t2 if (t2 := float(ev_row[K.E_SIDE])) >= 0 else math.inf,
         "max_steer_angle_rad": float(s[K.K_MAX_DELTA]),
+        # braking outcomes (docs/driver.md sec. 4), on every row
+        "t_stop_s": float(s[K.K_T_STOP]),
+        "distance_m": float(s[K.K_DIST]),
+        "final_speed_kmh": 3.6 * float(s[K.K_FINAL_SPEED]),
+        "brake_demand_met": bool(s[K.K_N_BRAKE_SHORT] == 0),
+        "max_wheel_slip_ratio": float(s[K.K_MAX_SLIP]),
         "lateral_displacement_envelope_m": [float(v) for v in env_row],
         "envelope_dt_s": float(env_dt),
         "t_strong_motion_end_s": float(motion.t_strong_motion_end_s),
@@ -380,6 +408,8 @@ def simulate_batch(
     vehicle: str | Vehicle | dict = "compact",
     pgas_cm_s2: Sequence[float] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    braking: BrakingScenario | dict | None = None,
+    driver=None,
     **opts,
 ) -> pd.DataFrame:
     """Run every (scale, speed) case on one motion in one compiled kernel call.
@@ -400,6 +430,13 @@ def simulate_batch(
     progress : callable, optional
         ``progress(done, total, description)`` after each chunk of cases (given, the cases
         run in chunks of 256); the CLI draws its bar with it.
+    braking : BrakingScenario or dict, optional
+        Braking on an early warning (docs/driver.md sec. 4): the driver brakes from
+        ``warning_time_s`` + their reaction time at ``decel_g`` down to
+        ``target_speed_kmh``.  Needs ``driver``.
+    driver : str, path, dict or DriverParams, optional
+        The driver (:func:`quakedrive.driver.get_driver`); here only its
+        ``reaction_time_s`` is used, for ``braking``.
     **opts
         ``dt_sim`` [s] (largest RK4 step, default 0.01), ``loop_tol`` (1e-12),
         ``loop_max_iter`` (50), ``envelope_dt`` [s] (0.5), and any Vehicle field to override
@@ -413,8 +450,9 @@ def simulate_batch(
     """
     s, v = _cases(motion, scales, speeds_kmh, pgas_cm_s2)
     veh, dt_sim, tol, maxit, env_dt = _options(vehicle, opts)
+    bp = kernel_parameters(braking, driver, veh.slip_ratio)
     prog = _progress.callback(progress)
-    summ, env, ev, _, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, False, prog)
+    summ, env, ev, _, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, False, prog, bp)
     rows = [
         _summary_row(motion, veh, s[c], v[c], summ[c], env[c], ev[c], dt_sim, nsub, env_dt)
         for c in range(s.size)
@@ -460,7 +498,9 @@ class Response:
     Every history variable is an attribute (ndarray): ``u, v`` [m/s], ``r`` [rad/s], ``psi``
     [rad], ``X, Y`` [m], ``zeta1, zeta2`` [m], ``zeta1_dot, zeta2_dot`` [m/s], ``delta`` [rad]
     (17), ``beta_11..beta_22`` [rad] (18), ``W_11..W_22`` [N] (15), ``Fy_11..Fy_22`` [N],
-    ``a_lt, a_tr`` [m/s2] (21), ``phi``, ``theta`` [rad] (3), (5), ``body_slip`` [rad] (19a).
+    ``a_lt, a_tr`` [m/s2] (21), ``phi``, ``theta`` [rad] (3), (5), ``body_slip`` [rad] (19a),
+    ``Fx_11..Fx_22`` [N], ``slip_11..slip_22`` [-] (the slip ratio of eq. 10 that delivers
+    Fx: D12 under braking, else the vehicle's ``slip_ratio``), ``brake_demand`` [m/s2] (D10).
     """
 
     t: np.ndarray
@@ -508,6 +548,8 @@ def simulate(
     vehicle: str | Vehicle | dict = "compact",
     speed_kmh: float = 100.0,
     scale: float = 1.0,
+    braking: BrakingScenario | dict | None = None,
+    driver=None,
     **opts,
 ) -> Response:
     """One run of the vehicle model with full time histories.
@@ -525,6 +567,8 @@ def simulate(
         Initial speed V0 [km/h].
     scale : float
         Factor on ``motion``.
+    braking, driver
+        As :func:`simulate_batch`.
     **opts
         As :func:`simulate_batch`.
 
@@ -534,7 +578,8 @@ def simulate(
     """
     s, v = _cases(motion, [scale], [speed_kmh], None)
     veh, dt_sim, tol, maxit, env_dt = _options(vehicle, opts)
-    summ, env, ev, hist, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, True, None)
+    bp = kernel_parameters(braking, driver, veh.slip_ratio)
+    summ, env, ev, hist, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, True, None, bp)
     rows = int(summ[0, K.K_N_ROWS])
     summary = _summary_row(motion, veh, s[0], v[0], summ[0], env[0], ev[0], dt_sim, nsub, env_dt)
     return Response(

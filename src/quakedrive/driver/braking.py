@@ -21,9 +21,11 @@ lateral force of eq. (9) scaled by sqrt(1 - (Fx/Dx)^2) with Dx the longitudinal 
 
 Low speed: :func:`smooth_floor` replaces a speed in a denominator (eqs. 18, 19) by
 (x^2 + eps^2)/(2 eps) below ``eps`` (exact above it, C1 at eps, eps/2 at 0), and the brake
-demand fades as (u - u_target)/eps over the last ``eps`` of speed (:func:`brake_demand`), so
-the car stops without reversing and stays at rest.  :func:`min_regularisation_speed` gives the
-smallest eps for which RK4 at a step h stays stable at standstill.
+demand fades as a x (2 - x), x = (u - u_target)/eps, over the last ``eps`` of speed
+(:func:`brake_fade`), so the car stops without reversing and the brake holds it at rest.
+The kernel uses :func:`brake_fade` and :data:`BRAKE_FADE_SPEED` itself.
+:func:`min_regularisation_speed` gives the smallest eps for which RK4 at a step h stays
+stable at standstill.
 """
 
 from __future__ import annotations
@@ -107,6 +109,50 @@ class BrakingScenario:
             raise InputError(source, err.message, key=f"scenario.{err.name}") from None
 
 
+def kernel_parameters(braking: Any, driver: Any, slip_ratio: float = 0.0) -> np.ndarray:
+    """The kernel's braking parameters ``bp`` = (t_brake [s], a [m/s2], u_target [m/s]).
+
+    ``braking``: None (then (inf, 0, 0): no braking), a :class:`BrakingScenario` or a dict
+    of its fields; t_brake = ``warning_time_s`` + the ``reaction_time_s`` of ``driver``
+    (:func:`quakedrive.driver.get_driver`: a name, file, dict or DriverParams; Green 2000).
+    Errors (:class:`~quakedrive.errors.ParameterError`) name the key: ``braking`` without a
+    driver, ``braking.<field>``, or the vehicle's fixed ``slip_ratio`` != 0 (braking sets
+    each wheel's slip itself).
+    """
+    from quakedrive.driver.params import get_driver
+
+    drv = get_driver(driver)
+    if braking is None:
+        if drv is not None:  # k11steer: the steering driver replaces this refusal
+            raise ParameterError(
+                "driver",
+                "a steering driver is not in the kernel yet: driver= is used with braking= "
+                "(for its reaction time) only",
+            )
+        return np.array([np.inf, 0.0, 0.0])
+    if isinstance(braking, dict):
+        names = set(BrakingScenario.__dataclass_fields__)
+        for key in braking:
+            if key not in names:
+                msg = f"unknown key (known: {', '.join(sorted(names))})"
+                raise ParameterError(f"braking.{key}", msg)
+        try:
+            braking = BrakingScenario(**braking)
+        except ParameterError as err:
+            raise ParameterError(f"braking.{err.name}", err.message) from None
+    if not isinstance(braking, BrakingScenario):
+        msg = f"expected a BrakingScenario or a dict of its fields, got {braking!r}"
+        raise ParameterError("braking", msg)
+    if drv is None:
+        msg = "braking needs a driver (their reaction time): give driver=NAME|FILE"
+        raise ParameterError("braking", msg)
+    if slip_ratio != 0.0:
+        msg = f"braking sets each wheel's slip: the fixed slip_ratio must be 0, got {slip_ratio:g}"
+        raise ParameterError("braking", msg)
+    t_brake = braking.warning_time_s + drv.reaction_time_s
+    return np.array([t_brake, braking.decel_m_s2, braking.target_speed_kmh / 3.6])
+
+
 # -- low speed -----------------------------------------------------------------------------
 @njit(cache=True)
 def smooth_floor(x: float, eps: float) -> float:
@@ -145,18 +191,42 @@ def min_regularisation_speed(vehicle: Any, h: float, margin: float = 1.5) -> flo
 
 
 # -- the demand ----------------------------------------------------------------------------
+#: eps [m/s] of the fade of the demand (D10): the last 0.5 m/s (1.8 km/h) above the target
+BRAKE_FADE_SPEED = 0.5
+#: a car slower than this relative to the road [m/s] (0.18 km/h) has stopped (``t_stop_s``)
+STOP_SPEED = 0.05
+
+
+@njit(cache=True)
+def brake_fade(u: float, u_target: float, decel: float, eps: float) -> float:
+    """The demand of a braking driver at speed ``u`` [m/s] (D10), without the timing [m/s2].
+
+    ``decel`` while u - u_target >= eps, then faded as a x (2 - x), x = (u - u_target)/eps
+    (C1 at x = 1, slope 2 a/eps at x = 0), so that the car reaches the target without a kink
+    in the deceleration, and 0 below the target.  A stop (``u_target`` = 0) is held: for
+    u < 0 the demand is a x (2 - |x|) (negative, down to -``decel``): the pedal stays pressed
+    and the brake resists the car rolling backwards as it resisted it rolling forwards.
+    """
+    x = (u - u_target) / eps
+    if x >= 1.0:
+        return decel
+    if x > 0.0:
+        return decel * x * (2.0 - x)
+    if u_target != 0.0 or x == 0.0:
+        return 0.0
+    if x <= -1.0:
+        return -decel
+    return decel * x * (2.0 + x)
+
+
 @njit(cache=True)
 def brake_demand(
     t: float, t_brake: float, u: float, u_target: float, decel: float, eps: float
 ) -> float:
-    """Deceleration demand [m/s2] (>= 0): ``decel`` from t_brake while u > u_target, fading
-    linearly over the last ``eps`` [m/s] of speed above u_target (so a stop ends at rest)."""
+    """Deceleration demand [m/s2]: 0 before ``t_brake`` [s], then :func:`brake_fade` (D10)."""
     if t < t_brake:
         return 0.0
-    x = (u - u_target) / eps
-    if x <= 0.0:
-        return 0.0
-    return decel * min(1.0, x)
+    return brake_fade(u, u_target, decel, eps)
 
 
 @njit(cache=True)
