@@ -280,3 +280,54 @@ def test_braking_errors_name_the_key():
     with pytest.raises(ParameterError) as e:
         S.simulate(m, braking={}, driver="average", slip_ratio=0.01)
     assert e.value.name == "braking"
+
+
+def test_friction_limited_stop_agrees_with_solve_ivp():
+    """u(t) of a stop from 1.2 g on the compact car: a longitudinal model integrated by
+    solve_ivp (DOP853, rtol 1e-12) with its own loads (12)-(14), shares (D11), peaks (10c)
+    and demand (D10), the deceleration solved at each evaluation by brentq: the kernel's u at
+    every record sample, through the saturated phase and the fade.  Seen: 2.8e-6 m/s (1e-7 of
+    u0), at the kink where the front wheels leave their peak (min(share, Dx) makes the
+    right-hand side only C0 in u; RK4 at the step control's 1.4 ms there); exact to 1e-14 in
+    the saturated phase itself.  The unsaturated stop meets 1e-6 with a margin (1.5e-9, the
+    closed-form test above)."""
+    from scipy.integrate import solve_ivp
+
+    veh = get_vehicle("compact")
+    t, m2, wb = veh.tyre, veh.m2, veh.lf + veh.lr
+    w0f = 0.5 * m2 * G * veh.lr / wb + veh.m1 * G / 4
+    w0r = 0.5 * m2 * G * veh.lf / wb + veh.m1 * G / 4
+    eps, a_dem = BRAKE_FADE_SPEED, 1.2 * G
+    t_b = 0.5 + get_driver("attentive").reaction_time_s
+
+    def demand(u):
+        x = u / eps
+        return a_dem if x >= 1 else (a_dem * x * (2 - x) if x > 0 else 0.0)
+
+    def decel(dem):
+        def resid(a):
+            wtp = m2 * (-a) * veh.h0 / wb
+            loads = (w0f - wtp / 2, w0r + wtp / 2)
+            total = 2 * sum(loads)
+            f = sum(min(m2 * dem * w / total, (t.b1 * w / G + t.b2) * w) for w in loads)
+            return 2 * f / m2 - a
+
+        return 0.0 if dem == 0.0 else brentq(resid, 0.0, 30.0, xtol=1e-15, rtol=1e-15)
+
+    res = S.simulate(_still(6.0), veh, 100.0, braking=BrakingScenario(0.5, 1.2), driver="attentive")
+    after = res.t >= t_b
+    sol = solve_ivp(
+        lambda _, y: [-decel(demand(y[0]))],
+        (t_b, res.t[-1]),
+        [U0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        t_eval=res.t[after],
+    )
+    assert sol.success
+    assert np.all(res.u[~after] == U0)
+    err = np.abs(res.u[after] - sol.y[0])
+    assert np.max(err) < 1e-5
+    assert np.max(err[res.u[after] > 1.0]) < 1e-9  # before the fade: decelerating at the peak
+    assert res.u[-1] < 1e-3 and np.all(res.u >= 0)
