@@ -76,6 +76,7 @@ from quakedrive.model import (
     S_Z2,
     S_Z2D,
     evaluate,
+    fill_brake_slips,
     lateral_stiffness_bound,
 )
 from quakedrive.numba_cache import drop_stale_cache
@@ -467,6 +468,7 @@ def run_case(
                             stop = True
                             break
                         if s == 0 and part == 0:  # a record sample: monitor, envelope, history
+                            fill_brake_slips(aux, p)
                             _monitor(t, y, aux, summ, ev)
                             ay = abs(y[S_Y])
                             if ay > max_y:
@@ -500,6 +502,7 @@ def run_case(
                             status = STATUS_SPIN
                             ev[E_SPIN] = tp
                             if s != 0 or part != 0:  # the state enters the maxima, not the rows
+                                fill_brake_slips(aux, p)
                                 _monitor(tp, y, aux, summ, ev)
                                 max_y = max(max_y, abs(y[S_Y]))
                             stop = True

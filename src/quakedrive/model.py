@@ -148,7 +148,8 @@ A_DELTA_NEXT = 34  # next iterate of delta: the warm start of the next evaluatio
 A_FP = 35  # body-axis front forces F'x11, F'y11, F'x12, F'y12 [N] (Eq. 11)
 A_ALT_NEXT = 39  # next iterate of a_LT [m/s2]: warm start of the next evaluation
 A_ATR_NEXT = 40  # next iterate of a_TR [m/s2]: warm start of the next evaluation
-A_SLIP = 41  # 4 wheel slip ratios [-]: eq. (10) inverse under braking (D12), else P_SLIP
+A_SLIP = 41  # 4 wheel slip ratios [-]: P_SLIP; under braking eq. (10) inverted (D12), where
+#            reported (fill_brake_slips: the kernel's record samples, derivatives)
 A_BRAKE_SHORT = 45  # 1 if a wheel's braking share exceeded its peak Dx (10c): demand not met
 A_ADEM = 46  # the driver's deceleration demand a_dem [m/s2] (D10), 0 without braking
 NAUX = 47
@@ -594,6 +595,20 @@ def brake_slip(fx_n: float, w_n: float, p) -> float:
     return -s if fx_n < 0.0 else s
 
 
+@njit(cache=True, error_model="numpy")
+def fill_brake_slips(aux, p) -> None:
+    """Under braking (``aux[A_ADEM]`` != 0) write the slip ratio of each wheel that delivers
+    its force ``aux[A_FX + i]`` at its load (D12, :func:`brake_slip`) into ``aux[A_SLIP + i]``.
+
+    An output only (the force is the demand's share), so the kernel computes it where it is
+    reported, at the record samples, not at every RK4 stage; without braking ``aux[A_SLIP]``
+    keeps the fixed slip ratio :func:`evaluate` puts there.
+    """
+    if aux[A_ADEM] != 0.0:
+        for i in range(4):
+            aux[A_SLIP + i] = brake_slip(aux[A_FX + i], aux[A_W + i], p)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0, a_dem=0.0):
     """Solve the algebraic loops at one instant.
@@ -617,17 +632,18 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0, a_
     (``tol`` = ``p[P_TOL]``), or after ``p[P_MAXIT]`` iterations (then ``conv = 0``).
 
     Returns ``(delta, a_LT, a_TR, W, beta, Fy, Fx, D, sat, iterations, conv, F'_front,
-    next, slip, short)``: the steer angle the tyres of the last iterate were evaluated at,
+    next, short)``: the steer angle the tyres of the last iterate were evaluated at,
     the force sums (21) of that iterate (so the derivatives are consistent with the forces),
     4-tuples per wheel (11, 12, 21, 22) of loads (15), slip angles (18), forces, peaks D and
     saturation flags, (F'x11, F'y11, F'x12, F'y12), the next iterate (delta, a_LT, a_TR)
-    (the warm start of the next call), the wheel slip ratios and the flag ``short`` (braking
-    demand not met).  ``p`` is the packed parameters as an array or (in the kernel) a tuple.
+    (the warm start of the next call) and the flag ``short`` (braking demand not met).
+    ``p`` is the packed parameters as an array or (in the kernel) a tuple.
 
     Braking (``a_dem`` [m/s2] != 0, docs/driver.md D10-D13): the longitudinal forces are the
     demanded shares -m2 a_dem W_ij / sum W of the loads of the current iterate, each limited
     by its peak Dx (10c) (:func:`brake_wheel`), and Fy and SAT are scaled by the friction
-    ellipse sqrt(1 - (Fx/Dx)^2); the slip ratios come from :func:`brake_slip` at the end.
+    ellipse sqrt(1 - (Fx/Dx)^2).  The slip ratio that delivers each force (D12) is an
+    output only, computed where it is reported (:func:`fill_brake_slips`).
     ``a_dem`` = 0 is the paper's path (fixed slip ratio ``P_SLIP``), operation for operation.
 
     ``gxl``, ``gyl`` are the ground accelerations in body axes (x'' cos psi + y'' sin psi,
@@ -773,13 +789,6 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0, a_
         if done:
             conv = 1.0
             break
-    if braking:  # the slip that delivers each force, eq. (10) inverted (D12): an output
-        sl11 = brake_slip(fx11, w11, p)
-        sl12 = brake_slip(fx12, w12, p)
-        sl21 = brake_slip(fx21, w21, p)
-        sl22 = brake_slip(fx22, w22, p)
-    else:
-        sl11 = sl12 = sl21 = sl22 = p[P_SLIP]
     return (
         delta_used,  # the steer angle the forces were computed with
         alt_sum,  # the body-axis sums of those forces (21)
@@ -794,7 +803,6 @@ def solve_loop(beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0, a_
         conv,
         (fpx11, fpy11, fpx12, fpy12),
         (delta, alt, atr),  # the next iterate: warm start of the next call
-        (sl11, sl12, sl21, sl22),
         short,
     )
 
@@ -828,7 +836,7 @@ def evaluate(
     if roll:
         h_r = h - p[P_HRC]  # c.g. height over the roll axis
         wsus = roll_moment_transfer(phi, phid, m2, h_r, p[P_KPHI], p[P_CPHI], p[P_D])
-    delta, alt, atr, w, b, fy, fx, dpk, sat, it, conv, fp, nxt, slip, short = solve_loop(
+    delta, alt, atr, w, b, fy, fx, dpk, sat, it, conv, fp, nxt, short = solve_loop(
         beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus, a_dem
     )
     # body-axis forces of the converged iterate (computed with delta); rear not steered
@@ -879,7 +887,7 @@ def evaluate(
         )
         + fp  # A_FP
         + (nxt[1], nxt[2])  # A_ALT_NEXT, A_ATR_NEXT
-        + slip  # A_SLIP
+        + (p[P_SLIP], p[P_SLIP], p[P_SLIP], p[P_SLIP])  # A_SLIP (braking: fill_brake_slips)
         + (short, a_dem)  # A_BRAKE_SHORT, A_ADEM
     )
     return dstate, aux
@@ -929,3 +937,4 @@ def derivatives(state, gx, gy, gz, p, out, aux) -> None:
         out[i] = ds[i]
     for i in range(NAUX):
         aux[i] = ax[i]
+    fill_brake_slips(aux, p)
