@@ -331,3 +331,28 @@ def test_friction_limited_stop_agrees_with_solve_ivp():
     assert np.max(err) < 1e-5
     assert np.max(err[res.u[after] > 1.0]) < 1e-9  # before the fade: decelerating at the peak
     assert res.u[-1] < 1e-3 and np.all(res.u >= 0)
+
+
+def test_model_derivatives_with_a_demand_give_the_shares_the_slip_and_the_ellipse():
+    """The array form of the model (``derivatives``) under a demand, at a state with slip."""
+    from quakedrive import model as M
+
+    veh = get_vehicle("sedan")
+    p = M.pack_parameters(veh)
+    st = np.zeros(M.NSTATE)
+    st[M.S_U], st[M.S_V], st[M.S_R] = 20.0, 0.3, 0.05
+    out, aux = np.zeros(M.NSTATE), np.zeros(M.NAUX)
+    M.derivatives(st, 0.0, 0.0, 0.0, p, out, aux, 2.0)
+    out0, aux0 = np.zeros(M.NSTATE), np.zeros(M.NAUX)
+    M.derivatives(st, 0.0, 0.0, 0.0, p, out0, aux0)
+    w, fx = aux[M.A_W : M.A_W + 4], aux[M.A_FX : M.A_FX + 4]
+    assert fx == pytest.approx(-veh.m2 * 2.0 * w / w.sum(), rel=1e-12)
+    t = veh.tyre
+    for i in range(4):
+        s = aux[M.A_SLIP + i]
+        assert _eq10(s, w[i], t) == pytest.approx(fx[i], rel=1e-9)
+    assert aux0[M.A_SLIP] == 0.0 and np.all(aux0[M.A_FX : M.A_FX + 4] == 0.0)
+    assert aux[M.A_ADEM] == 2.0 and aux[M.A_BRAKE_SHORT] == 0.0
+    assert aux[M.A_CONV] == 1.0
+    # the braking car decelerates by the demand (plus the lateral forces' part at this state)
+    assert out[M.S_U] - out0[M.S_U] == pytest.approx(-2.0, rel=0.02)

@@ -894,7 +894,7 @@ def evaluate(
 
 
 @njit(cache=True, error_model="numpy")
-def derivatives(state, gx, gy, gz, p, out, aux) -> None:
+def derivatives(state, gx, gy, gz, p, out, aux, a_dem=0.0) -> None:
     """Time derivative of the state, Eqs. (2), (4), (6), (7), (11) with the loops solved.
 
     The array form of :func:`evaluate` (the kernel inlines :func:`evaluate` itself).
@@ -913,6 +913,8 @@ def derivatives(state, gx, gy, gz, p, out, aux) -> None:
     aux : ndarray (NAUX,)
         Warm start in (``A_DELTA_NEXT``, ``A_ALT_NEXT``, ``A_ATR_NEXT``), derived quantities
         out (steer angle, loads, slip angles, forces, a_LT, a_TR, roll, pitch, ...).
+    a_dem : float
+        The driver's deceleration demand [m/s2] (docs/driver.md D10); 0: no braking.
     """
     ds, ax = evaluate(
         state[S_U],
@@ -932,6 +934,7 @@ def derivatives(state, gx, gy, gz, p, out, aux) -> None:
         aux[A_DELTA_NEXT],
         aux[A_ALT_NEXT],
         aux[A_ATR_NEXT],
+        a_dem,
     )
     for i in range(NSTATE):
         out[i] = ds[i]
