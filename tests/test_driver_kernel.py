@@ -214,7 +214,8 @@ def test_after_moderate_shaking_the_drift_returns_to_the_lane_centre():
 def test_no_nan_at_any_speed_down_to_standstill(quake):
     df = simulate_batch(quake, speeds_kmh=[0.0, 1.0, 5.0, 20.0], driver="average")
     assert (df["status"] == "ok").all(), df["message"].tolist()
-    num = df.select_dtypes("number").drop(columns=["t_lane_departure_s", "t_two_wheel_lift_s"])
+    never = ["t_lane_departure_s", "t_two_wheel_lift_s", "t_stop_s"]  # inf: never happened
+    num = df.select_dtypes("number").drop(columns=never)
     assert np.all(np.isfinite(num.to_numpy(dtype=float)))
     assert np.all(np.isfinite(df["t_driver_start_s"]))
     r = simulate(quake, "compact", 1.0, driver="average")
@@ -231,7 +232,7 @@ def _kernel_history(motion, veh, speed_kmh, driver, initial_offset_m=0.0):
     hist = np.zeros((1, n, K.NHIST))
     g = [np.ascontiguousarray(a * 0.01) for a in (motion.x, motion.y, motion.z)]
     K.run_batch(*g, DT, 1, np.ones(1), np.array([speed_kmh / 3.6]), 0.0, p, 1e9, True, hist,
-                summ, env, ev, dp)  # fmt: skip
+                summ, env, ev, dp, np.array([np.inf, 0.0, 0.0]))  # fmt: skip
     return np.arange(n) * DT, hist[0], summ[0]
 
 

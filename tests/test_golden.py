@@ -166,6 +166,8 @@ ADDED |= {"t_two_wheel_lift_s"}  # issue 12: a new column (inf/null without a tw
 ADDED |= {"driver", "t_driver_start_s", "lane_departed", "t_lane_departure_s"}
 ADDED |= {"max_lane_excursion_m", "lane_returned", "max_steering_wheel_deg"}
 ADDED |= {"max_steering_wheel_rate_deg_s"}
+#: issue 11, braking: new columns (no braking in the golden runs: checked below)
+ADDED |= {"t_stop_s", "distance_m", "final_speed_kmh", "brake_demand_met", "max_wheel_slip_ratio"}
 
 
 def _renamed(obj):
@@ -192,3 +194,5 @@ def test_outputs_equal_the_pre_refactor_numbers(tmp_path, capsys):
     want = _renamed(json.loads(GOLDEN.read_text()))
     _same(_without_added(got), want, "golden")
     assert got["sweep"]["valid"] and all(v is True for v in got["sweep"]["valid"])
+    assert all(v is True for v in got["sweep"]["brake_demand_met"])
+    assert all(v is None for v in got["sweep"]["t_stop_s"])  # inf: no car stopped

@@ -34,6 +34,7 @@ from numba import njit, prange
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from quakedrive.driver import law
+from quakedrive.driver.braking import BRAKE_FADE_SPEED, STOP_SPEED, brake_fade
 from quakedrive.driver.pack import (
     D_ACTIVE,
     D_FAR_T,
@@ -59,20 +60,24 @@ from quakedrive.driver.pack import (
     ND,
 )
 from quakedrive.model import (
+    A_ADEM,
     A_ALT,
     A_ALT_NEXT,
     A_ATR,
     A_ATR_NEXT,
     A_BETA,
     A_BODY_BETA,
+    A_BRAKE_SHORT,
     A_CONV,
     A_DELTA,
     A_DELTA_NEXT,
     A_DPK,
+    A_FX,
     A_FY,
     A_ITER,
     A_PHI,
     A_SAT,
+    A_SLIP,
     A_THETA,
     A_W,
     NAUX,
@@ -91,17 +96,21 @@ from quakedrive.model import (
     S_R,
     S_U,
     S_V,
+    S_X,
     S_Y,
     S_Z1,
     S_Z1D,
     S_Z2,
     S_Z2D,
     evaluate,
+    fill_brake_slips,
     lateral_stiffness_bound,
 )
 from quakedrive.numba_cache import drop_stale_cache
 
-drop_stale_cache(__file__, ("model.py", "tyre.py", "driver/law.py", "driver/pack.py"))
+drop_stale_cache(
+    __file__, ("model.py", "tyre.py", "driver/law.py", "driver/pack.py", "driver/braking.py")
+)
 
 # -- summary slots ------------------------------------------------------------------------
 (
@@ -138,8 +147,13 @@ drop_stale_cache(__file__, ("model.py", "tyre.py", "driver/law.py", "driver/pack
     K_LANE_LAST_EXACT,  # 1: K_LANE_LAST_OVER is exact, 0: an upper bound <= 0 (_lane_monitor)
     K_LANE_PREV_Y,  # Y [m] and psi [rad] of the last monitored point
     K_LANE_PREV_PSI,
-) = range(33)
-NSUM = 33
+    K_T_STOP,  # first time the speed relative to the road fell to STOP_SPEED [s] (inf: never)
+    K_DIST,  # X at the last monitored time [m]: distance travelled along the road
+    K_FINAL_SPEED,  # sqrt(u^2 + v^2) at the last monitored time [m/s]
+    K_MAX_SLIP,  # max |wheel slip ratio| at the record samples [-]
+    K_N_BRAKE_SHORT,  # evaluations in which a wheel's braking share exceeded its peak
+) = range(38)
+NSUM = 38
 
 #: kernel status codes; STATUS_UNSTABLE: the step control would need more than NSUB_MAX
 #: sub-steps per sample interval (the case stops, like a failed one)
@@ -163,7 +177,8 @@ E_SPIN = 8
 E_LOOP = 9
 E_SLOW = 10  # the low-speed regularisation of the slip angles became active
 E_SIDE = 11  # both tyres of one side (11 and 21, or 12 and 22) at zero load: rollover onset
-NEV = 12
+E_BRAKE = 12  # a wheel's braking share exceeded its peak Dx (10c): the demand is not met
+NEV = 13
 TYRES = ("11", "12", "21", "22")
 
 # -- history columns: the state, then these aux entries -----------------------------------
@@ -172,7 +187,10 @@ HIST_AUX = np.array(
     + [A_BETA + i for i in range(4)]
     + [A_W + i for i in range(4)]
     + [A_FY + i for i in range(4)]
-    + [A_ALT, A_ATR, A_PHI, A_THETA, A_BODY_BETA],
+    + [A_ALT, A_ATR, A_PHI, A_THETA, A_BODY_BETA]
+    + [A_FX + i for i in range(4)]
+    + [A_SLIP + i for i in range(4)]
+    + [A_ADEM],
     dtype=np.int64,
 )
 NHIST = NSTATE + HIST_AUX.size
@@ -188,6 +206,7 @@ def _init_summary(summ, ev, env) -> None:
     summ[K_LANE_MAX_OVER] = -np.inf
     summ[K_LANE_T_LAST] = -1.0
     summ[K_DELAY_T] = -1.0
+    summ[K_T_STOP] = np.inf
     ev[:] = -1.0
     env[:] = 0.0
 
@@ -223,6 +242,10 @@ def _monitor(t, y, aux, summ, ev) -> None:
     summ[K_MAX_PHI] = max(summ[K_MAX_PHI], abs(aux[A_PHI]))
     summ[K_MAX_DELTA] = max(summ[K_MAX_DELTA], abs(aux[A_DELTA]))
     summ[K_T_END] = t
+    summ[K_DIST] = y[S_X]
+    summ[K_FINAL_SPEED] = math.sqrt(y[S_U] * y[S_U] + y[S_V] * y[S_V])
+    for i in range(4):
+        summ[K_MAX_SLIP] = max(summ[K_MAX_SLIP], abs(aux[A_SLIP + i]))
 
 
 # -- the driver's delay history (docs/driver.md, "The true delay") -----------------------
@@ -370,7 +393,7 @@ def substeps(y, aux, nsub, dt, p) -> int:
 
 @njit(cache=True, error_model="numpy")
 def run_case(
-    gx, gy, gz, dt, nsub, scale, v0, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
+    gx, gy, gz, dt, nsub, scale, v0, vg_peak, p, env_dt, history, hist, summ, env, ev, dp, bp
 ) -> None:
     """Integrate one case; results go into ``summ`` (NSUM,), ``env``, ``ev`` (NEV,) and, if
     ``history``, ``hist`` (n, NHIST).
@@ -400,6 +423,10 @@ def run_case(
         The case's driver row (:mod:`quakedrive.driver.pack`): lane and footprint always,
         the driver when ``dp[D_ACTIVE]`` (else every driver computation is skipped).
 
+    bp : ndarray (3,)
+        Braking (docs/driver.md D10): t_brake [s] (inf: no braking), the deceleration demand
+        a [m/s2] and the target speed u_t [m/s].
+
     Notes
     -----
     The derivatives are :func:`quakedrive.model.evaluate` inlined here on scalars, at one call
@@ -407,11 +434,18 @@ def run_case(
     out in this function: an array passed into an inlined function costs two atomic
     reference-count operations per call, which were a fifth of the run time.
 
+    Braking: the demand :func:`quakedrive.driver.braking.brake_fade` of the stage's u is
+    passed to ``evaluate`` at every stage from t_brake on; the sub-step that contains t_brake
+    is split there into two RK4 steps, so that the onset (a jump of the deceleration) falls on
+    a step boundary whatever the step.  The fade's slope 2 a/eps enters the step control.
+
     Spin-out: |body slip| > spin_out_beta, or the speed below v_min = min(f V0, V0 - |scale|
     vg_peak) (f = min_speed_fraction).  The second term keeps the speed test for what it
     means, speed lost to sliding tyres: with free-rolling tyres the ground can change the
     relative speed by at most its own speed, so a crawling or standing car (V0 <= vg_peak)
     is never declared spun out by the ground moving under it.  At highway speed v_min = f V0.
+    While braking V0 is replaced by the speed the demand alone leaves, u_cmd(t) = max(min(u_t,
+    V0), V0 - a (t - t_brake)): commanded braking is never a spin-out (docs/driver.md, sec. 5).
 
     The driver (docs/driver.md D1-D9, D17; section 9): its states z, delta_sw are
     the last two of the state; delta_d = delta_sw / i_s enters the loop of Eq. (17) (D7).  The
@@ -434,7 +468,8 @@ def run_case(
     y[S_U] = v0
     y[S_Y] = dp[D_Y0]  # 0.0 but for a start off the lane centre (driver.pack)
     spin_beta = p[P_SPIN_BETA]
-    v_min = min(p[P_MIN_SPEED_FRACTION] * v0, v0 - abs(scale) * vg_peak)
+    f_min = p[P_MIN_SPEED_FRACTION]
+    v_min = min(f_min * v0, v0 - abs(scale) * vg_peak)
     u_reg = p[P_U_REG]
     half_d = 0.5 * p[P_D]
     # -- the driver (read once; nothing of it runs when drv is False)
@@ -477,20 +512,30 @@ def run_case(
     max_y = 0.0
     rows = 0
     eps_t = 1e-9 * dt
+    t_b = bp[0]
+    a_b = bp[1]
+    u_t = bp[2]
+    braking = t_b < np.inf
+    nsub_b = nsub  # least sub-steps: the fade of the demand is a mode of rate 2 a/eps
+    if braking:
+        need_b = 2.0 * a_b / BRAKE_FADE_SPEED * dt / (STEP_SAFETY * RK4_REAL_STABILITY)
+        nsub_b = max(nsub, int(math.ceil(need_b)))
+    sp_prev = t_prev = 0.0
+    n_short = 0.0
     have_prev = False
     w0d = w0l = w0t = 0.0
     w1d = w1l = w1t = 0.0
     n_eval = sum_iter = max_iter = n_fail = 0.0
     f = ts = 0.0
     k = 0
-    nk = nsub  # sub-steps of this interval
+    nk = nsub_b  # sub-steps of this interval
     h = dt / nk
     rh = 1.0  # step ratio h / h_previous for the warm-start predictor
-    max_nk = nsub
+    max_nk = nsub_b
     while k < n:
         last = k == n - 1
         if not last:
-            nk_new = substeps(y, aux, nsub, dt, p)
+            nk_new = substeps(y, aux, nsub_b, dt, p)
             if nk_new > NSUB_MAX:
                 status = STATUS_UNSTABLE  # values up to the last sample, like a failed case
                 break
@@ -513,182 +558,236 @@ def run_case(
         for s in range(ns):
             f0 = s / nk
             t = (k + f0) * dt
-            for stage in range(4):
-                if stage == 0:  # the derivative at the current state (time t)
-                    f = f0
-                    ts = t
-                    for i in range(NSTATE):
-                        yt[i] = y[i]
-                elif stage == 1:  # t + h/2
-                    f = (s + 0.5) / nk
-                    ts = t + 0.5 * h
-                    for i in range(NSTATE):
-                        yt[i] = y[i] + 0.5 * h * ks[0, i]
-                    if have_prev:  # linear predictor from the previous sub-step
-                        if rh == 1.0:  # same step h (always at constant sub-step count)
-                            aux[A_DELTA_NEXT] = w1d + 0.5 * (w1d - w0d)
-                            aux[A_ALT_NEXT] = w1l + 0.5 * (w1l - w0l)
-                            aux[A_ATR_NEXT] = w1t + 0.5 * (w1t - w0t)
-                        else:  # the step changed: extrapolate by h/2 over the old step
-                            aux[A_DELTA_NEXT] = w1d + 0.5 * rh * (w1d - w0d)
-                            aux[A_ALT_NEXT] = w1l + 0.5 * rh * (w1l - w0l)
-                            aux[A_ATR_NEXT] = w1t + 0.5 * rh * (w1t - w0t)
-                            rh = 1.0
-                    w0d, w0l, w0t = w1d, w1l, w1t
-                    have_prev = True
-                elif stage == 2:  # t + h/2 again, warm start: the solution of stage 1
-                    for i in range(NSTATE):
-                        yt[i] = y[i] + 0.5 * h * ks[1, i]
-                else:  # t + h; predictor for t + h from t and t + h/2
-                    f = (s + 1.0) / nk
-                    ts = t + h
-                    for i in range(NSTATE):
-                        yt[i] = y[i] + h * ks[2, i]
-                    aux[A_DELTA_NEXT] = 2.0 * aux[A_DELTA_NEXT] - w1d
-                    aux[A_ALT_NEXT] = 2.0 * aux[A_ALT_NEXT] - w1l
-                    aux[A_ATR_NEXT] = 2.0 * aux[A_ATR_NEXT] - w1t
-                ds, ax = evaluate(
-                    yt[S_U],
-                    yt[S_V],
-                    yt[S_R],
-                    yt[S_PSI],
-                    yt[S_Z1],
-                    yt[S_Z1D],
-                    yt[S_Z2],
-                    yt[S_Z2D],
-                    yt[S_PHI],
-                    yt[S_PHID],
-                    gx0 + dgx * f,
-                    gy0 + dgy * f,
-                    gz0 + dgz * f,
-                    p,
-                    aux[A_DELTA_NEXT],
-                    aux[A_ALT_NEXT],
-                    aux[A_ATR_NEXT],
-                    yt[S_DSW] * inv_ratio,
-                )
-                for i in range(NSTATE):
-                    ks[stage, i] = ds[i]
-                for i in range(NAUX):
-                    aux[i] = ax[i]
-                if drv:
-                    if stage == 0:
-                        # a delay-history sample: the angles and their exact rates at t
-                        if nw == 0 or t - t_last >= spacing - tol_r:
-                            sn = nw % nslot
-                            rt[sn] = t
-                            an, af = law.near_far_angles(y[S_Y], y[S_PSI], y[S_U], d_near, t_far)
-                            bn, bf = law.near_far_rates(
-                                y[S_Y], ds[S_Y], y[S_R], y[S_U], ds[S_U], d_near, t_far
-                            )
-                            rv[sn, 0] = an
-                            rv[sn, 1] = bn
-                            rv[sn, 2] = af
-                            rv[sn, 3] = bf
-                            nw += 1
-                            t_last = t
-                        if not started:  # detection (D8) and the start (D9)
-                            t_detect = law.detect(t, ax[A_ATR], y[S_Y], thr_acc, thr_y, t_detect)
-                            if t_detect < math.inf:
-                                t_go = law.start_time(t_detect, dp[D_T_WARN], dp[D_REACT])
-                    if started or (stage == 0 and t >= t_go - eps_t):
-                        # the perceived angles and rates at ts - tau (tau = 0: now)
-                        if tau > 0.0:
-                            thn, rn, thf, rf, ic = _delay_read(rt, rv, nw, ic, ts - tau, tol_r)
+            # braking from t_b: on for the whole sub-step, off, or split at t_b (two parts)
+            brake_on = braking and t_b <= t + eps_t
+            nparts = 1
+            if braking and not brake_on and not last and t_b < t + h - eps_t:
+                nparts = 2
+            for part in range(nparts):
+                tp = t
+                hp = h
+                if nparts == 2:
+                    if part == 0:
+                        hp = t_b - t
+                    else:
+                        tp = t_b
+                        hp = t + h - t_b
+                        brake_on = True
+                for stage in range(4):
+                    if stage == 0:  # the derivative at the current state (time tp)
+                        f = f0 if part == 0 else (tp - k * dt) / dt
+                        ts = tp
+                        for i in range(NSTATE):
+                            yt[i] = y[i]
+                    elif stage == 1:  # t + h/2
+                        if nparts == 1:
+                            f = (s + 0.5) / nk
+                            ts = t + 0.5 * h
                         else:
-                            thn, thf = law.near_far_angles(
-                                yt[S_Y], yt[S_PSI], yt[S_U], d_near, t_far
+                            ts = tp + 0.5 * hp
+                            f = (ts - k * dt) / dt
+                        for i in range(NSTATE):
+                            yt[i] = y[i] + 0.5 * hp * ks[0, i]
+                        if have_prev:  # linear predictor from the previous sub-step
+                            if rh == 1.0:  # same step h (always at constant sub-step count)
+                                aux[A_DELTA_NEXT] = w1d + 0.5 * (w1d - w0d)
+                                aux[A_ALT_NEXT] = w1l + 0.5 * (w1l - w0l)
+                                aux[A_ATR_NEXT] = w1t + 0.5 * (w1t - w0t)
+                            else:  # the step changed: extrapolate by h/2 over the old step
+                                aux[A_DELTA_NEXT] = w1d + 0.5 * rh * (w1d - w0d)
+                                aux[A_ALT_NEXT] = w1l + 0.5 * rh * (w1l - w0l)
+                                aux[A_ATR_NEXT] = w1t + 0.5 * rh * (w1t - w0t)
+                                rh = 1.0
+                        w0d, w0l, w0t = w1d, w1l, w1t
+                        have_prev = True
+                    elif stage == 2:  # t + h/2 again, warm start: the solution of stage 1
+                        for i in range(NSTATE):
+                            yt[i] = y[i] + 0.5 * hp * ks[1, i]
+                    else:  # t + h; predictor for t + h from t and t + h/2
+                        if nparts == 1:
+                            f = (s + 1.0) / nk
+                            ts = t + h
+                        else:
+                            ts = tp + hp
+                            f = (ts - k * dt) / dt
+                        for i in range(NSTATE):
+                            yt[i] = y[i] + hp * ks[2, i]
+                        aux[A_DELTA_NEXT] = 2.0 * aux[A_DELTA_NEXT] - w1d
+                        aux[A_ALT_NEXT] = 2.0 * aux[A_ALT_NEXT] - w1l
+                        aux[A_ATR_NEXT] = 2.0 * aux[A_ATR_NEXT] - w1t
+                    a_dem = 0.0
+                    if brake_on:  # the driver's demand at this stage's speed (D10)
+                        a_dem = brake_fade(yt[S_U], u_t, a_b, BRAKE_FADE_SPEED)
+                    ds, ax = evaluate(
+                        yt[S_U],
+                        yt[S_V],
+                        yt[S_R],
+                        yt[S_PSI],
+                        yt[S_Z1],
+                        yt[S_Z1D],
+                        yt[S_Z2],
+                        yt[S_Z2D],
+                        yt[S_PHI],
+                        yt[S_PHID],
+                        gx0 + dgx * f,
+                        gy0 + dgy * f,
+                        gz0 + dgz * f,
+                        p,
+                        aux[A_DELTA_NEXT],
+                        aux[A_ALT_NEXT],
+                        aux[A_ATR_NEXT],
+                        yt[S_DSW] * inv_ratio,
+                        a_dem,
+                    )
+                    for i in range(NSTATE):
+                        ks[stage, i] = ds[i]
+                    for i in range(NAUX):
+                        aux[i] = ax[i]
+                    if drv:
+                        if stage == 0:
+                            # a delay-history sample: the angles and their exact rates at t
+                            if nw == 0 or tp - t_last >= spacing - tol_r:
+                                sn = nw % nslot
+                                rt[sn] = tp
+                                an, af = law.near_far_angles(
+                                    y[S_Y], y[S_PSI], y[S_U], d_near, t_far
+                                )
+                                bn, bf = law.near_far_rates(
+                                    y[S_Y], ds[S_Y], y[S_R], y[S_U], ds[S_U], d_near, t_far
+                                )
+                                rv[sn, 0] = an
+                                rv[sn, 1] = bn
+                                rv[sn, 2] = af
+                                rv[sn, 3] = bf
+                                nw += 1
+                                t_last = tp
+                            if not started:  # detection (D8) and the start (D9)
+                                t_detect = law.detect(
+                                    tp, ax[A_ATR], y[S_Y], thr_acc, thr_y, t_detect
+                                )
+                                if t_detect < math.inf:
+                                    t_go = law.start_time(t_detect, dp[D_T_WARN], dp[D_REACT])
+                        if started or (stage == 0 and tp >= t_go - eps_t):
+                            # the perceived angles and rates at ts - tau (tau = 0: now)
+                            if tau > 0.0:
+                                thn, rn, thf, rf, ic = _delay_read(rt, rv, nw, ic, ts - tau, tol_r)
+                            else:
+                                thn, thf = law.near_far_angles(
+                                    yt[S_Y], yt[S_PSI], yt[S_U], d_near, t_far
+                                )
+                                rn, rf = law.near_far_rates(
+                                    yt[S_Y], ds[S_Y], yt[S_R], yt[S_U], ds[S_U], d_near, t_far
+                                )
+                            if not started:  # latch the law at t0 (D3)
+                                started = True
+                                summ[K_T_START] = tp
+                                thn0, thf0, phi0 = thn, thf, y[S_DSW]
+                            phi = law.two_point_command(
+                                thn, thf, yt[S_DZ], thn0, thf0, phi0, k_far, k_near, k_int
                             )
-                            rn, rf = law.near_far_rates(
-                                yt[S_Y], ds[S_Y], yt[S_R], yt[S_U], ds[S_U], d_near, t_far
-                            )
-                        if not started:  # latch the law at t0 (D3)
-                            started = True
-                            summ[K_T_START] = t
-                            thn0, thf0, phi0 = thn, thf, y[S_DSW]
-                        phi = law.two_point_command(
-                            thn, thf, yt[S_DZ], thn0, thf0, phi0, k_far, k_near, k_int
-                        )
-                        if lead != 0.0:
-                            phi += law.lead_term(rn, rf, thn, k_far, k_near, k_int, lead)
-                        phi = law.limit_angle(phi, phi_max)
-                        ks[stage, S_DZ] = law.integrator_rate(thn, phi, phi_max, k_int)
-                        ks[stage, S_DSW] = law.neuromuscular_rate(phi, yt[S_DSW], lag, rate_max)
-                        if not math.isfinite(thn + thf + rn + rf):
-                            status = STATUS_DELAY  # outside the stored window: never a guess
-                            summ[K_DELAY_T] = ts
+                            if lead != 0.0:
+                                phi += law.lead_term(rn, rf, thn, k_far, k_near, k_int, lead)
+                            phi = law.limit_angle(phi, phi_max)
+                            ks[stage, S_DZ] = law.integrator_rate(thn, phi, phi_max, k_int)
+                            ks[stage, S_DSW] = law.neuromuscular_rate(phi, yt[S_DSW], lag, rate_max)
+                            if not math.isfinite(thn + thf + rn + rf):
+                                status = STATUS_DELAY  # outside the stored window: never a guess
+                                summ[K_DELAY_T] = ts
+                                stop = True
+                                break
+                    # every evaluation: loop failures and tyre events (no force is ever zeroed
+                    # without a flag), iteration counts
+                    if ax[A_CONV] == 0.0:
+                        n_fail += 1.0
+                        if ev[E_LOOP] < 0.0:
+                            ev[E_LOOP] = ts
+                    for i in range(4):
+                        if ax[A_W + i] <= 0.0 and ev[E_LIFT + i] < 0.0:
+                            ev[E_LIFT + i] = ts
+                        if ax[A_SAT + i] != 0.0 and ev[E_SAT + i] < 0.0:
+                            ev[E_SAT + i] = ts
+                    if ev[E_SIDE] < 0.0 and (
+                        (ax[A_W] <= 0.0 and ax[A_W + 2] <= 0.0)
+                        or (ax[A_W + 1] <= 0.0 and ax[A_W + 3] <= 0.0)
+                    ):
+                        ev[E_SIDE] = ts
+                    if ax[A_BRAKE_SHORT] != 0.0:
+                        n_short += 1.0
+                        if ev[E_BRAKE] < 0.0:
+                            ev[E_BRAKE] = ts
+                    n_eval += 1.0
+                    sum_iter += ax[A_ITER]
+                    max_iter = max(max_iter, ax[A_ITER])
+                    if stage == 0:
+                        # loop unknowns at t (for the warm-start predictors of the later stages)
+                        w1d, w1l, w1t = ax[A_DELTA_NEXT], ax[A_ALT_NEXT], ax[A_ATR_NEXT]
+                        # non-finite state or derived quantity: x * 0 is 0 unless x is inf/nan
+                        z = 0.0
+                        for i in range(NSTATE):
+                            z += y[i] * 0.0
+                        for i in range(NAUX):
+                            z += aux[i] * 0.0
+                        if not math.isfinite(z):
+                            status = STATUS_FAILED
                             stop = True
                             break
-                # every evaluation: loop failures and tyre events (no force is ever zeroed
-                # without a flag), iteration counts
-                if ax[A_CONV] == 0.0:
-                    n_fail += 1.0
-                    if ev[E_LOOP] < 0.0:
-                        ev[E_LOOP] = ts
-                for i in range(4):
-                    if ax[A_W + i] <= 0.0 and ev[E_LIFT + i] < 0.0:
-                        ev[E_LIFT + i] = ts
-                    if ax[A_SAT + i] != 0.0 and ev[E_SAT + i] < 0.0:
-                        ev[E_SAT + i] = ts
-                if ev[E_SIDE] < 0.0 and (
-                    (ax[A_W] <= 0.0 and ax[A_W + 2] <= 0.0)
-                    or (ax[A_W + 1] <= 0.0 and ax[A_W + 3] <= 0.0)
-                ):
-                    ev[E_SIDE] = ts
-                n_eval += 1.0
-                sum_iter += ax[A_ITER]
-                max_iter = max(max_iter, ax[A_ITER])
-                if stage == 0:
-                    # loop unknowns at t (for the warm-start predictors of the later stages)
-                    w1d, w1l, w1t = ax[A_DELTA_NEXT], ax[A_ALT_NEXT], ax[A_ATR_NEXT]
-                    # non-finite state or derived quantity: x * 0 is 0 unless x is inf/nan
-                    z = 0.0
-                    for i in range(NSTATE):
-                        z += y[i] * 0.0
-                    for i in range(NAUX):
-                        z += aux[i] * 0.0
-                    if not math.isfinite(z):
-                        status = STATUS_FAILED
-                        stop = True
-                        break
-                    if s == 0:  # a record sample: monitor, envelope, history row
-                        _monitor(t, y, aux, summ, ev)
-                        _lane_monitor(t, y, summ, lane_half, half_w, body_front, body_rear)
-                        summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
-                        summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(ks[0, S_DSW]))
-                        ay = abs(y[S_Y])
-                        if ay > max_y:
-                            max_y = ay
-                        while ie < nenv and t >= ie * env_dt - eps_t:
-                            env[ie] = max_y
-                            ie += 1
-                        if history:
-                            _write_row(hist, k, y, aux)
-                        rows = k + 1
-                    # the true speed (A_SPEED is the regularised one of the slip angles)
-                    speed = math.sqrt(y[S_U] * y[S_U] + y[S_V] * y[S_V])
-                    if ev[E_SLOW] < 0.0 and (
-                        abs(y[S_U]) < u_reg or speed - half_d * abs(y[S_R]) < u_reg
-                    ):
-                        ev[E_SLOW] = t
-                    if abs(ax[A_BODY_BETA]) > spin_beta or speed < v_min:
-                        status = STATUS_SPIN
-                        ev[E_SPIN] = t
-                        if s != 0:  # the state at the spin-out enters the maxima, not the history
+                        if s == 0 and part == 0:  # a record sample: monitor, envelope, history
+                            fill_brake_slips(aux, p)
                             _monitor(t, y, aux, summ, ev)
                             _lane_monitor(t, y, summ, lane_half, half_w, body_front, body_rear)
                             summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
                             summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(ks[0, S_DSW]))
-                            max_y = max(max_y, abs(y[S_Y]))
-                        stop = True
-                        break
-                    if last:
-                        stop = True
-                        break
+                            ay = abs(y[S_Y])
+                            if ay > max_y:
+                                max_y = ay
+                            while ie < nenv and t >= ie * env_dt - eps_t:
+                                env[ie] = max_y
+                                ie += 1
+                            if history:
+                                _write_row(hist, k, y, aux)
+                            rows = k + 1
+                        # the true speed (A_SPEED is the regularised one of the slip angles)
+                        speed = math.sqrt(y[S_U] * y[S_U] + y[S_V] * y[S_V])
+                        if summ[K_T_STOP] == np.inf and speed <= STOP_SPEED:
+                            # at rest relative to the road: linear between the step starts
+                            summ[K_T_STOP] = tp
+                            if sp_prev > STOP_SPEED:
+                                summ[K_T_STOP] = t_prev + (tp - t_prev) * (
+                                    (sp_prev - STOP_SPEED) / (sp_prev - speed)
+                                )
+                        sp_prev = speed
+                        t_prev = tp
+                        if ev[E_SLOW] < 0.0 and (
+                            abs(y[S_U]) < u_reg or speed - half_d * abs(y[S_R]) < u_reg
+                        ):
+                            ev[E_SLOW] = tp
+                        vm = v_min
+                        if tp >= t_b:  # braking: against the speed the demand alone leaves
+                            u_cmd = max(min(u_t, v0), v0 - a_b * (tp - t_b))
+                            vm = min(f_min * u_cmd, u_cmd - abs(scale) * vg_peak)
+                        if abs(ax[A_BODY_BETA]) > spin_beta or speed < vm:
+                            status = STATUS_SPIN
+                            ev[E_SPIN] = tp
+                            if s != 0 or part != 0:  # the state enters the maxima, not the rows
+                                fill_brake_slips(aux, p)
+                                _monitor(tp, y, aux, summ, ev)
+                                _lane_monitor(tp, y, summ, lane_half, half_w, body_front, body_rear)
+                                summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
+                                summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(ks[0, S_DSW]))
+                                max_y = max(max_y, abs(y[S_Y]))
+                            stop = True
+                            break
+                        if last:
+                            stop = True
+                            break
+                if stop:
+                    break
+                for i in range(NSTATE):
+                    y[i] = y[i] + (hp / 6.0) * (
+                        ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i]
+                    )
             if stop:
                 break
-            for i in range(NSTATE):
-                y[i] = y[i] + (h / 6.0) * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
         if status != STATUS_OK:
             break
         k += 1
@@ -704,6 +803,7 @@ def run_case(
     summ[K_STATUS] = status
     summ[K_N_ROWS] = rows
     summ[K_MAX_NSUB] = max_nk
+    summ[K_N_BRAKE_SHORT] = n_short
     summ[K_T_DETECT] = t_detect
     if summ[K_LANE_MAX_OVER] == -np.inf:  # failed before the first point
         summ[K_LANE_MAX_OVER] = 0.0
@@ -711,7 +811,7 @@ def run_case(
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def run_batch(
-    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp, bp
 ):
     """Integrate every case ``c`` (``scales[c]``, ``speeds[c]`` [m/s]) in parallel.
 
@@ -720,7 +820,8 @@ def run_batch(
 
     ``summ`` (ncase, NSUM), ``env`` (ncase, nenv), ``ev`` (ncase, NEV); ``hist`` is
     (ncase, n, NHIST) in history mode, else a (1, 1, NHIST) dummy; ``dp`` (ncase, ND) the
-    driver rows (:func:`quakedrive.driver.pack.pack_drivers`).
+    driver rows (:func:`quakedrive.driver.pack.pack_drivers`); ``bp`` (3,) the braking
+    parameters of every case (t_brake [s], inf: none; a [m/s2]; u_t [m/s]; :func:`run_case`).
     """
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
@@ -749,4 +850,5 @@ def run_batch(
             env[c],
             ev[c],
             dp[c],
+            bp,
         )

@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -27,11 +26,13 @@ from quakedrive import model as M
 from quakedrive import progress as _progress
 from quakedrive.criteria import LANE_WIDTH_M
 from quakedrive.driver import OPEN_LOOP, get_driver
+from quakedrive.driver.braking import BrakingScenario, kernel_parameters
 from quakedrive.driver.pack import pack_drivers
 from quakedrive.errors import ParameterError
 from quakedrive.lists import finite_number as _finite_number
-from quakedrive.model import STATE_NAMES, pack_parameters
+from quakedrive.model import pack_parameters
 from quakedrive.motion import RoadMotion, prepare  # noqa: F401 - public here too
+from quakedrive.response import HISTORY_VARIABLES, Response  # noqa: F401 - public here too
 from quakedrive.vehicle import G, Vehicle, get_vehicle
 
 #: Default largest integration step [s] (each record interval is split into
@@ -43,35 +44,6 @@ LOOP_TOL = 1e-12
 LOOP_MAX_ITER = 50
 
 _CM = 0.01  # cm/s2 -> m/s2
-
-_AUX_NAMES = (
-    ("delta", "rad"),
-    ("beta_11", "rad"),
-    ("beta_12", "rad"),
-    ("beta_21", "rad"),
-    ("beta_22", "rad"),
-    ("W_11", "n"),
-    ("W_12", "n"),
-    ("W_21", "n"),
-    ("W_22", "n"),
-    ("Fy_11", "n"),
-    ("Fy_12", "n"),
-    ("Fy_21", "n"),
-    ("Fy_22", "n"),
-    ("a_lt", "m_s2"),
-    ("a_tr", "m_s2"),
-    ("phi", "rad"),
-    ("theta", "rad"),
-    ("body_slip", "rad"),
-)
-_STATE_UNITS = (
-    *("m_s", "m_s", "rad_s", "rad", "m", "m", "m", "m_s", "m", "m_s", "rad", "rad_s"),
-    "rad_times_s",  # driver_z: the integral of the near-point angle [rad s] (docs/driver.md D3)
-    "rad",  # steering_wheel: the steering-wheel angle delta_sw [rad] (D5)
-)
-#: history variables (name, unit) in the kernel's column order
-HISTORY_VARIABLES = tuple(zip(STATE_NAMES, _STATE_UNITS, strict=True)) + _AUX_NAMES
-assert len(HISTORY_VARIABLES) == K.NHIST
 
 
 # =========================================================================================
@@ -149,9 +121,13 @@ def _scales(scales) -> np.ndarray:
     return out
 
 
-def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, progress, drv):
+def _run(
+    motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, progress, drv, bp, t_warn
+):
     """Run the kernel over the cases (scale_c, speed_c) with the driver ``drv`` (a
-    DriverParams or None); returns arrays."""
+    DriverParams or None), the braking parameters ``bp``
+    (:func:`quakedrive.driver.braking.kernel_parameters`) and the warning time ``t_warn`` [s]
+    (inf: none); returns arrays."""
     dt, gx, gy, gz = _check_motion(motion)
     p = pack_parameters(veh, tol, maxit, slip_speed_floor=M.SLIP_SPEED_FLOOR)
     nsub = _base_substeps(veh, dt, dt_sim)
@@ -164,7 +140,7 @@ def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, p
     ev = np.zeros((ncase, K.NEV))
     hist = np.zeros((ncase, n, K.NHIST)) if history else np.zeros((1, 1, K.NHIST))
     speeds = speeds_kmh / 3.6
-    dp = pack_drivers(drv, veh, speeds_kmh, LANE_WIDTH_M)
+    dp = pack_drivers(drv, veh, speeds_kmh, LANE_WIDTH_M, warning_time_s=t_warn)
     chunk = ncase if progress is None else max(1, min(ncase, 256))
     for i0 in range(0, ncase, chunk):
         i1 = min(ncase, i0 + chunk)
@@ -186,6 +162,7 @@ def _run(motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, p
             env[i0:i1],
             ev[i0:i1],
             dp[i0:i1],
+            bp,
         )
         if progress is not None:
             progress(i1, ncase, "simulating")
@@ -264,6 +241,9 @@ def _events(ev_row: np.ndarray) -> list[dict]:
         out.append({"type": "low-speed", "time_s": float(ev_row[K.E_SLOW]), "tyre": None})
     if ev_row[K.E_SIDE] >= 0:
         out.append({"type": "two-wheel-lift", "time_s": float(ev_row[K.E_SIDE]), "tyre": None})
+    if ev_row[K.E_BRAKE] >= 0:
+        t = float(ev_row[K.E_BRAKE])
+        out.append({"type": "brake-demand-not-met", "time_s": t, "tyre": None})
     out.sort(key=lambda e: (e["time_s"], e["type"], e["tyre"] or ""))
     return out
 
@@ -306,7 +286,8 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
         msgs.append(
             f"spin-out at t = {t_end:.3f} s (|body slip| > "
             f"{math.degrees(veh.spin_out_beta):g} deg, or speed < "
-            f"{100 * veh.min_speed_fraction:g} % of V0 and lost to the tyres); values up to then"
+            f"{100 * veh.min_speed_fraction:g} % of V0, or of the speed the braking demand "
+            "leaves, and lost to the tyres); values up to then"
         )
     if nfail:
         msgs.append(
@@ -336,6 +317,12 @@ def _status(veh, s, ev_row) -> tuple[str, list[str], list[str]]:
         status = "lift-off"
     else:
         status = "ok"
+    if ev_row[K.E_BRAKE] >= 0:
+        msgs.append(
+            "brake demand not met: a wheel's share exceeded its peak force (eq. 10c) in "
+            f"{int(s[K.K_N_BRAKE_SHORT])} evaluations, first at t = "
+            f"{float(ev_row[K.E_BRAKE]):.3f} s (held at the peak)"
+        )
     if ev_row[K.E_SLOW] >= 0:
         msgs.append(
             f"slip angles regularised below {M.SLIP_SPEED_FLOOR:g} m/s from t = "
@@ -374,6 +361,12 @@ def _summary_row(
         # the first time of an empty set: +inf if never (null in JSON)
         "t_two_wheel_lift_s": t2 if (t2 := float(ev_row[K.E_SIDE])) >= 0 else math.inf,
         "max_steer_angle_rad": float(s[K.K_MAX_DELTA]),
+        # braking outcomes (docs/driver.md sec. 4), on every row
+        "t_stop_s": float(s[K.K_T_STOP]),
+        "distance_m": float(s[K.K_DIST]),
+        "final_speed_kmh": 3.6 * float(s[K.K_FINAL_SPEED]),
+        "brake_demand_met": bool(s[K.K_N_BRAKE_SHORT] == 0),
+        "max_wheel_slip_ratio": float(s[K.K_MAX_SLIP]),
         "lateral_displacement_envelope_m": [float(v) for v in env_row],
         "envelope_dt_s": float(env_dt),
         "t_strong_motion_end_s": float(motion.t_strong_motion_end_s),
@@ -407,6 +400,7 @@ def simulate_batch(
     vehicle: str | Vehicle | dict = "compact",
     pgas_cm_s2: Sequence[float] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    braking: BrakingScenario | dict | None = None,
     driver=None,
     **opts,
 ) -> pd.DataFrame:
@@ -433,6 +427,10 @@ def simulate_batch(
         (``"average"``, ...), a driver TOML file or a :class:`quakedrive.driver.DriverParams`
         (:func:`quakedrive.driver.get_driver`), adapted to the vehicle at each case's speed
         (docs/driver.md).
+    braking : BrakingScenario or dict, optional
+        Braking on an early warning (docs/driver.md sec. 4): the driver brakes from
+        ``warning_time_s`` + their reaction time at ``decel_g`` down to
+        ``target_speed_kmh``; the warning also starts their steering (D9).  Needs ``driver``.
     **opts
         ``dt_sim`` [s] (largest RK4 step, default 0.01), ``loop_tol`` (1e-12),
         ``loop_max_iter`` (50), ``envelope_dt`` [s] (0.5), and any Vehicle field to override
@@ -447,8 +445,11 @@ def simulate_batch(
     s, v = _cases(motion, scales, speeds_kmh, pgas_cm_s2)
     veh, dt_sim, tol, maxit, env_dt = _options(vehicle, opts)
     drv, name = _driver(driver)
+    bp, t_warn = _braking(braking, drv, veh)
     prog = _progress.callback(progress)
-    summ, env, ev, _, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, False, prog, drv)
+    summ, env, ev, _, nsub = _run(
+        motion, s, v, veh, dt_sim, tol, maxit, env_dt, False, prog, drv, bp, t_warn
+    )
     rows = [
         _summary_row(motion, veh, s[c], v[c], summ[c], env[c], ev[c], dt_sim, nsub, env_dt, name)
         for c in range(s.size)
@@ -460,6 +461,16 @@ def _driver(driver):
     """(DriverParams or None, the name of the ``driver`` column) of a ``driver=`` argument."""
     d = get_driver(OPEN_LOOP if driver is None else driver)
     return d, (OPEN_LOOP if d is None else d.name)
+
+
+def _braking(braking, drv, veh) -> tuple[np.ndarray, float]:
+    """(the kernel's braking parameters, the warning time [s], inf: none) of ``braking=``."""
+    bp = kernel_parameters(braking, drv, veh.slip_ratio)  # validates, errors name the key
+    if braking is None:
+        return bp, math.inf
+    if isinstance(braking, dict):
+        braking = BrakingScenario(**braking)
+    return bp, braking.warning_time_s
 
 
 def _cases(motion, scales, speeds_kmh, pgas_cm_s2):
@@ -481,74 +492,12 @@ def _cases(motion, scales, speeds_kmh, pgas_cm_s2):
     return np.ascontiguousarray(s_grid), np.ascontiguousarray(v_grid)
 
 
-@dataclass
-class Response:
-    """One run: time histories (attributes), events and summary.
-
-    Attributes
-    ----------
-    t : ndarray
-        Time [s] of each history row (the record's samples up to the end or the spin-out).
-    motion : RoadMotion
-        The motion as applied (before ``scale``).
-    vehicle : Vehicle
-    speed_kmh, scale : float
-    status, message : str
-    events : list of dict
-        ``{"type", "time_s", "tyre"}``, first occurrence per type and tyre.
-
-    Every history variable is an attribute (ndarray): ``u, v`` [m/s], ``r`` [rad/s], ``psi``
-    [rad], ``X, Y`` [m], ``zeta1, zeta2`` [m], ``zeta1_dot, zeta2_dot`` [m/s], ``delta`` [rad]
-    (17), ``beta_11..beta_22`` [rad] (18), ``W_11..W_22`` [N] (15), ``Fy_11..Fy_22`` [N],
-    ``a_lt, a_tr`` [m/s2] (21), ``phi``, ``theta`` [rad] (3), (5), ``body_slip`` [rad] (19a),
-    ``driver_z`` [rad s] and ``steering_wheel`` [rad] (the driver, docs/driver.md; 0 without one).
-    """
-
-    t: np.ndarray
-    motion: RoadMotion
-    vehicle: Vehicle
-    speed_kmh: float
-    scale: float
-    history: np.ndarray = field(repr=False)
-    _summary: dict = field(repr=False)
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        if name.startswith("_") or name in ("history", "t"):
-            raise AttributeError(name)
-        for i, (var, _) in enumerate(HISTORY_VARIABLES):
-            if var == name:
-                return self.history[:, i]
-        raise AttributeError(f"Response has no history variable {name!r}")
-
-    @property
-    def status(self) -> str:
-        return self._summary["status"]
-
-    @property
-    def message(self) -> str:
-        return self._summary["message"]
-
-    @property
-    def events(self) -> list[dict]:
-        return json.loads(self._summary["events"])
-
-    def summary(self) -> dict:
-        """The summary columns of docs/ARCHITECTURE.md (the same as a simulate_batch row)."""
-        return dict(self._summary)
-
-    def to_frame(self) -> pd.DataFrame:
-        """The time histories, one column per variable with its unit (``t_s``, ``v_m_s``...)."""
-        data = {"t_s": self.t}
-        for i, (var, unit) in enumerate(HISTORY_VARIABLES):
-            data[f"{var}_{unit}"] = self.history[:, i]
-        return pd.DataFrame(data)
-
-
 def simulate(
     motion: RoadMotion,
     vehicle: str | Vehicle | dict = "compact",
     speed_kmh: float = 100.0,
     scale: float = 1.0,
+    braking: BrakingScenario | dict | None = None,
     driver=None,
     **opts,
 ) -> Response:
@@ -567,8 +516,8 @@ def simulate(
         Initial speed V0 [km/h].
     scale : float
         Factor on ``motion``.
-    driver : None, str, Path or DriverParams
-        As :func:`simulate_batch` (``None``: the open loop).
+    braking, driver
+        As :func:`simulate_batch` (``driver=None``: the open loop).
     **opts
         As :func:`simulate_batch`.
 
@@ -579,7 +528,10 @@ def simulate(
     s, v = _cases(motion, [scale], [speed_kmh], None)
     veh, dt_sim, tol, maxit, env_dt = _options(vehicle, opts)
     drv, name = _driver(driver)
-    summ, env, ev, hist, nsub = _run(motion, s, v, veh, dt_sim, tol, maxit, env_dt, True, None, drv)
+    bp, t_warn = _braking(braking, drv, veh)
+    summ, env, ev, hist, nsub = _run(
+        motion, s, v, veh, dt_sim, tol, maxit, env_dt, True, None, drv, bp, t_warn
+    )
     rows = int(summ[0, K.K_N_ROWS])
     summary = _summary_row(
         motion, veh, s[0], v[0], summ[0], env[0], ev[0], dt_sim, nsub, env_dt, name
