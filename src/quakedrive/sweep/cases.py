@@ -1,18 +1,20 @@
 """Cases, case ids and tasks of a sweep.
 
-A *case* is one record x vehicle x road azimuth (x deck) x PGA level x speed.  A *task* is what
-one Dask worker integrates in one call of ``simulate_batch``: one record x vehicle x azimuth
-(x deck) with a block of its levels x speeds (all of them unless the spec's ``batch_size`` is
-smaller).
+A *case* is one record x vehicle x road azimuth (x deck) (x driver) x PGA level x speed.  A
+*task* is what one Dask worker integrates in one call of ``simulate_batch``: one record x
+vehicle x azimuth (x deck) (x driver) with a block of its levels x speeds (all of them unless
+the spec's ``batch_size`` is smaller).
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
+from quakedrive.sweep.drivers import DriverSpec, case_key
 from quakedrive.sweep.spec import DeckSpec, RecordSpec, SweepSpec, VehicleSpec
 
 #: Hex digits kept of the SHA-256 case id (80 bits: no collision in any feasible sweep).
@@ -36,21 +38,24 @@ def case_id(
     speed_kmh: float,
     pga_cm_s2: float | None,
     deck_key: str | None = None,
+    driver_key: str | None = None,
 ) -> str:
     """Stable id of one case: SHA-256 of its record name, files, vehicle, azimuth, speed, PGA
-    (and deck: ``DeckSpec.key``, only when not None, so that ground cases keep their ids).
+    (and deck: ``DeckSpec.key``, only when not None, so that ground cases keep their ids; and
+    driver: :func:`quakedrive.sweep.drivers.case_key`, only when not None, so that open-loop
+    cases keep their ids).
 
     The files are taken relative to the spec's folder and numbers by their ``repr`` as floats,
     so the same spec gives the same ids on any machine and in any working directory.
     """
-    key = _id_key(record, vehicle, azimuth_deg, deck_key)
+    key = _id_key(record, vehicle, azimuth_deg, deck_key, driver_key)
     key["speed_kmh"] = repr(float(speed_kmh))
     key["pga_cm_s2"] = _pga_key(pga_cm_s2)
     blob = json.dumps(key, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:CASE_ID_DIGITS]
 
 
-def _id_key(record, vehicle, azimuth_deg, deck_key) -> dict:
+def _id_key(record, vehicle, azimuth_deg, deck_key, driver_key=None) -> dict:
     key = {
         "record": record.name,
         "files": list(record.file_keys),
@@ -59,6 +64,8 @@ def _id_key(record, vehicle, azimuth_deg, deck_key) -> dict:
     }
     if deck_key is not None:
         key["deck"] = deck_key
+    if driver_key is not None:  # "driver" sorts after "deck", before "files"
+        key["driver"] = driver_key
     return key
 
 
@@ -66,12 +73,14 @@ def _pga_key(pga_cm_s2) -> str:
     return "unscaled" if pga_cm_s2 is None else repr(float(pga_cm_s2))
 
 
-def case_ids(record, vehicle, azimuth_deg, levels, speeds, deck_key=None) -> list[str]:
+def case_ids(
+    record, vehicle, azimuth_deg, levels, speeds, deck_key=None, driver_key=None
+) -> list[str]:
     """:func:`case_id` of every ``levels x speeds`` case (level-major), the same ids, made
     from one JSON template of the block: the JSON of the key is built once with two
     placeholders and only the level and the speed are put in per case (the client enumerates
     10^6 cases in a few seconds)."""
-    key = _id_key(record, vehicle, azimuth_deg, deck_key)
+    key = _id_key(record, vehicle, azimuth_deg, deck_key, driver_key)
     mark = "\x00" + hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
     key["speed_kmh"], key["pga_cm_s2"] = mark + "S", mark + "P"
     blob = json.dumps(key, sort_keys=True, separators=(",", ":"))
@@ -98,7 +107,8 @@ class Case(NamedTuple):
 
 @dataclass(frozen=True)
 class Task:
-    """One unit of work: a record x vehicle x azimuth and a block of levels x speeds.
+    """One unit of work: a record x vehicle x azimuth (x deck x driver) and a block of levels x
+    speeds.
 
     Attributes
     ----------
@@ -119,6 +129,10 @@ class Task:
         ``levels x speeds`` in level-major order.
     deck : DeckSpec or None
         The structure the vehicle runs on (None: the ground).
+    driver : DriverSpec or None
+        The driver (None or its ``params`` None: the open loop).
+    braking : BrakingScenario or None
+        The early-warning braking (only with a driver).
     record_sha256 : str
         Hash of the record's file contents, set by the client for the worker's record cache
         (:mod:`quakedrive.sweep.runner`); "" = unknown (no caching).  Not part of the task's
@@ -134,6 +148,8 @@ class Task:
     speeds_kmh: tuple[float, ...]
     cases: tuple[Case, ...]
     deck: DeckSpec | None = None
+    driver: DriverSpec | None = None
+    braking: object = None
     record_sha256: str = field(default="", compare=False)
 
     @property
@@ -145,7 +161,8 @@ class Task:
         (:func:`make_task`, a few us per case) and the client sends a few hundred bytes per
         task instead of its case list (which cost it ~5 us per case to serialise)."""
         args = (self.record, self.vehicle, self.azimuth_deg, self.band_hz, self.levels)
-        return (_rebuild_task, (*args, self.speeds_kmh, self.deck, self.record_sha256))
+        more = (self.speeds_kmh, self.deck, self.record_sha256, self.driver, self.braking)
+        return (_rebuild_task, (*args, *more))
 
 
 def _blocks(levels: tuple, speeds: tuple, batch_size: int | None):
@@ -171,10 +188,14 @@ def make_task(
     levels: tuple,
     speeds: tuple,
     deck: DeckSpec | None = None,
+    driver: DriverSpec | None = None,
+    braking=None,
 ) -> Task:
     """Build a :class:`Task` (case ids and task id included) for a block of levels x speeds."""
     dk = None if deck is None else deck.key
-    ids = iter(case_ids(record, vehicle, azimuth_deg, levels, speeds, dk))
+    ids = iter(
+        case_ids(record, vehicle, azimuth_deg, levels, speeds, dk, case_key(driver, braking))
+    )
     cases = tuple(Case(next(ids), p, s) for p in levels for s in speeds)
     return Task(
         task_id=cases_hash(c.case_id for c in cases),
@@ -186,30 +207,34 @@ def make_task(
         speeds_kmh=tuple(speeds),
         cases=cases,
         deck=deck,
+        driver=driver,
+        braking=braking,
     )
 
 
-def _rebuild_task(record, vehicle, azimuth_deg, band_hz, levels, speeds, deck, record_sha256):
-    task = make_task(record, vehicle, azimuth_deg, band_hz, levels, speeds, deck)
+def _rebuild_task(
+    record, vehicle, azimuth_deg, band_hz, levels, speeds, deck, record_sha256, driver, braking
+):
+    task = make_task(record, vehicle, azimuth_deg, band_hz, levels, speeds, deck, driver, braking)
     return replace(task, record_sha256=record_sha256) if record_sha256 else task
 
 
 def enumerate_tasks(spec: SweepSpec) -> list[Task]:
-    """Every task of a sweep, in record, vehicle, azimuth, deck, level, speed order.
+    """Every task of a sweep, in record, vehicle, azimuth, deck, driver, level, speed order.
 
     The tasks' cases are exactly the Cartesian product records x vehicles x azimuths x
-    decks x levels x speeds (:attr:`SweepSpec.n_cases` of them), each once.
+    decks x drivers x levels x speeds (:attr:`SweepSpec.n_cases` of them), each once.
     """
     levels = (None,) if spec.pga_cm_s2 is None else spec.pga_cm_s2
     azimuths = (None,) if spec.azimuths_deg is None else spec.azimuths_deg
     decks = (None,) if spec.decks is None else spec.decks
+    drivers = (None,) if spec.drivers is None else spec.drivers
+    axes = itertools.product(spec.records, spec.vehicles, azimuths, decks, drivers)
     tasks = []
-    for rec in spec.records:
-        for veh in spec.vehicles:
-            for az in azimuths:
-                for dk in decks:
-                    for lv, sp in _blocks(levels, spec.speed_kmh, spec.batch_size):
-                        tasks.append(make_task(rec, veh, az, spec.band_hz, lv, sp, dk))
+    for rec, veh, az, dk, drv in axes:
+        brk = None if drv is None or drv.is_open_loop else spec.braking
+        for lv, sp in _blocks(levels, spec.speed_kmh, spec.batch_size):
+            tasks.append(make_task(rec, veh, az, spec.band_hz, lv, sp, dk, drv, brk))
     return tasks
 
 
@@ -221,7 +246,15 @@ def subtasks(t: Task, ids) -> list[Task]:
         return [t]
     return [
         make_task(
-            t.record, t.vehicle, t.azimuth_deg, t.band_hz, (c.pga_cm_s2,), (c.speed_kmh,), t.deck
+            t.record,
+            t.vehicle,
+            t.azimuth_deg,
+            t.band_hz,
+            (c.pga_cm_s2,),
+            (c.speed_kmh,),
+            t.deck,
+            t.driver,
+            t.braking,
         )
         for c in cases
     ]

@@ -47,6 +47,9 @@ def _base_rows(task: Task, station: str | None = None) -> list[dict]:
     if task.deck is not None:  # a sweep with decks: which one (ground cases have no column)
         for r in rows:
             r["deck"] = task.deck.label
+    drv = "none" if task.driver is None else task.driver.label
+    for r in rows:  # every row (simulate_batch's own column; "none": the open loop)
+        r["driver"] = drv
     return rows
 
 
@@ -172,6 +175,16 @@ def _prepare_cached(task: Task, gm):
     return CACHE.get(key, make)
 
 
+def driver_options(task: Task) -> dict:
+    """``driver=`` and ``braking=`` of ``simulate_batch`` for ``task`` ({} for the open loop)."""
+    if task.driver is None or task.driver.is_open_loop:
+        return {}
+    out: dict = {"driver": task.driver.params}
+    if task.braking is not None:
+        out["braking"] = task.braking
+    return out
+
+
 def run_task(task: Task) -> pd.DataFrame:
     """Run one task on a worker: read, prepare, scale and integrate its cases.
 
@@ -181,8 +194,10 @@ def run_task(task: Task) -> pd.DataFrame:
     one factor for all three components); with a deck, the motion is then filtered by it
     (``deck.apply_deck``: linear, so scaling before or after is the same) and the intensity
     columns are the deck motion's (the ground's PGA is ``ground_pga_transverse_cm_s2``);
-    ``simulate_batch`` for the levels x speeds.  The read and the prepared motion come from
-    the worker's :data:`CACHE` when the task carries its record's hash.
+    ``simulate_batch`` for the levels x speeds, with ``driver=`` (the task's
+    :class:`~quakedrive.driver.DriverParams`) and ``braking=`` when the task has them (the
+    open loop passes neither).  The read and the prepared motion come from the worker's
+    :data:`CACHE` when the task carries its record's hash.
 
     Returns
     -------
@@ -215,6 +230,7 @@ def run_task(task: Task) -> pd.DataFrame:
             scales=scales,
             speeds_kmh=list(task.speeds_kmh),
             vehicle=get_vehicle(task.vehicle.ref),
+            **driver_options(task),
         )
     except Exception as err:  # numerical or model failure: rows, not a crash
         return failed_rows(task, _describe(err), station)
@@ -236,6 +252,7 @@ def run_task(task: Task) -> pd.DataFrame:
             continue
         out = dict(rec)
         out.pop("vehicle", None)
+        out.pop("driver", None)  # the spec's label (as the vehicle's)
         row.update(out)  # pga_transverse_cm_s2, pgv_transverse_cm_s: the motion's times |f|
         row["azimuth_deg"] = azimuth
         row["scale"] = f

@@ -1,9 +1,9 @@
 """The sweep specification (a TOML file): reading and validation.
 
 A spec names the records, the target PGA levels, the speeds, the vehicles and (optionally) the
-road azimuths of a sweep.  :func:`load_spec` checks *every* key before anything runs and raises a
-single :class:`~quakedrive.errors.InputError` that lists each problem with its key, so that a
-user fixes a spec in one go.
+road azimuths, viaduct decks and drivers of a sweep.  :func:`load_spec` checks *every* key
+before anything runs and raises a single :class:`~quakedrive.errors.InputError` that lists
+each problem with its key, so that a user fixes a spec in one go.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from typing import Any
 
 from quakedrive.errors import InputError, ParameterError, QuakedriveError
 from quakedrive.lists import column_list, number_list
+from quakedrive.sweep.drivers import drivers_and_braking
 from quakedrive.tomlfile import read_toml
 
 #: Keys a spec may have (anything else is reported as unknown: typos must not pass silently).
@@ -33,6 +34,8 @@ SPEC_KEYS = (
     "reader_options",
     "transverse",
     "decks",
+    "drivers",
+    "braking",
 )
 #: Reader options a spec may give for globbed record files (see :func:`quakedrive.io.read`).
 READER_KEYS = ("format", "columns", "units", "dt")
@@ -135,6 +138,10 @@ class SweepSpec:
         Most cases per task; None = one task per record x vehicle x azimuth (x deck).
     decks : tuple of DeckSpec or None
         Structures whose deck motion drives the vehicle (a case axis); None = the ground only.
+    drivers : tuple of DriverSpec or None
+        The drivers (a case axis, :mod:`quakedrive.sweep.drivers`); None = the open loop only.
+    braking : BrakingScenario or None
+        The early-warning braking of every driver (``[braking]``); None = no braking.
     """
 
     source: str
@@ -147,19 +154,23 @@ class SweepSpec:
     band_hz: tuple[float, float] = (0.2, 10.0)
     batch_size: int | None = None
     decks: tuple[DeckSpec, ...] | None = None
+    drivers: tuple[Any, ...] | None = None
+    braking: Any = None
 
     @property
     def n_cases(self) -> int:
-        """Number of cases = records x vehicles x azimuths x decks x levels x speeds."""
+        """Number of cases = records x vehicles x azimuths x decks x drivers x levels x speeds."""
         n_az = 1 if self.azimuths_deg is None else len(self.azimuths_deg)
         n_pga = 1 if self.pga_cm_s2 is None else len(self.pga_cm_s2)
         n_deck = 1 if self.decks is None else len(self.decks)
+        n_drv = 1 if self.drivers is None else len(self.drivers)
         n = len(self.records) * len(self.vehicles) * n_az * n_pga * len(self.speed_kmh)
-        return n * n_deck
+        return n * n_deck * n_drv
 
     def canonical(self) -> dict:
-        """The spec's content as plain data (no comments, no absolute paths); ``decks`` only
-        when given, so that a spec without decks keeps its hash."""
+        """The spec's content as plain data (no comments, no absolute paths); ``decks``,
+        ``drivers`` and ``braking`` only when given, so that a spec without them keeps its
+        hash.  A driver is its case-id key (label and the hash of its values)."""
         out = {
             "records": [
                 {
@@ -180,6 +191,12 @@ class SweepSpec:
         }
         if self.decks is not None:
             out["decks"] = [d.key for d in self.decks]
+        if self.drivers is not None:
+            out["drivers"] = [d.key for d in self.drivers]
+        if self.braking is not None:
+            from quakedrive.sweep.drivers import braking_key
+
+            out["braking"] = braking_key(self.braking)
         return out
 
     @property
@@ -467,6 +484,7 @@ def parse_spec(data: dict, source: str | Path, text: str = "") -> SweepSpec:
     band = _band(data, errors)
     batch_size = _batch_size(data, errors)
     decks = _decks(data["decks"], base, errors) if "decks" in data else None
+    drivers, braking = drivers_and_braking(data, base, errors)
 
     if errors:
         if len(errors) == 1:
@@ -484,6 +502,8 @@ def parse_spec(data: dict, source: str | Path, text: str = "") -> SweepSpec:
         band_hz=band,
         batch_size=batch_size,
         decks=decks,
+        drivers=drivers,
+        braking=braking,
     )
 
 

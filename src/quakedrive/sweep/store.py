@@ -58,6 +58,7 @@ CASE_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("record", pa.string()),
     ("station", pa.string()),
     ("vehicle", pa.string()),
+    ("driver", pa.string()),  # "none": the open loop (issue 11; older sweeps lack it)
     ("azimuth_deg", pa.float64()),
     ("speed_kmh", pa.float64()),
     ("pga_target_cm_s2", pa.float64()),
@@ -318,7 +319,7 @@ def stored_status(out: str | Path) -> pd.DataFrame:
 
 
 #: the order of :func:`read_results` with ``sort=True``
-SORT_COLUMNS = ("record", "vehicle", "azimuth_deg", "pga_target_cm_s2", "speed_kmh")
+SORT_COLUMNS = ("record", "vehicle", "driver", "azimuth_deg", "pga_target_cm_s2", "speed_kmh")
 
 
 def _result_files(path: Path) -> list[Path]:
