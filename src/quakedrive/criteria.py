@@ -11,6 +11,10 @@ name                       fails when                                           
 =========================  =======================================================  ===========
 ``lane-departure[=M]``     max abs Y (relative lateral displacement, Eq. (6b)) in   M = (3.5 -
                            the evaluation window > lateral margin M [m]             width) / 2
+``lane-exit[=E]``          any corner of the body beyond a lane edge during the      --
+                           whole run (``lane_departed``, the driver kernel's
+                           footprint from Y and psi); with E: the largest
+                           excursion beyond the edge ``max_lane_excursion_m`` > E [m]
 ``lift-off``               min tyre load W_total (Eq. (15)) <= 0 N, or status
                            ``lift-off`` (a tyre unloaded between samples)
 ``load-transfer[=LTR]``    max abs (W_left - W_right)/(W_left + W_right) >= LTR     LTR = 1.0
@@ -25,6 +29,13 @@ Every value must be finite and > 0; ``load-transfer`` at most 1 (|LTR| <= 1 whil
 loads are >= 0, Eq. (15)); the ``lane-departure`` margin below half the lane width (the margin of
 a vehicle of width w is (lane width - w) / 2).  :func:`check_threshold` enforces this for
 :func:`parse_criterion` and for a :class:`Criterion` built directly.
+
+``lane-departure`` is the open loop's criterion of the paper's model (the centre of gravity's
+offset, the car parallel to its lane, in a window that ends one reaction time after the
+strong motion: a driver would take over then).  ``lane-exit`` reads what the simulation
+computed on the whole run from the body's corners (yaw included) for a lane of
+:data:`LANE_WIDTH_M`, with or without a driver in the loop (docs/driver.md); results written
+before those columns existed are refused with a message that says so.
 
 A case whose run ended in a spin-out (``status == "spin-out"``) fails every criterion: the vehicle
 has lost control and its maxima are only those up to the end of the run.  So does a case in which
@@ -56,6 +67,7 @@ ENVELOPE_DT_S = 0.5
 #: criterion name -> (summary column, unit, needs a value, default threshold)
 CRITERIA: dict[str, tuple[str, str, bool, float | None]] = {
     "lane-departure": ("max_lateral_displacement_m", "m", False, None),
+    "lane-exit": ("lane_departed", "m", False, None),
     "lift-off": ("min_tyre_load_n", "N", False, 0.0),
     "load-transfer": ("max_load_transfer_ratio", "-", False, 1.0),
     "sideslip": ("max_friction_use_front", "-", False, 1.0),
@@ -67,6 +79,7 @@ CRITERIA: dict[str, tuple[str, str, bool, float | None]] = {
 #: criterion name -> the continuous response (positive) whose dispersion measures an index
 RESPONSE_COLUMN: dict[str, str] = {
     "lane-departure": "max_lateral_displacement_m",
+    "lane-exit": "max_lane_excursion_m",
     "lift-off": "max_load_transfer_ratio",
     "load-transfer": "max_load_transfer_ratio",
     "sideslip": "max_friction_use_front/rear",
@@ -90,7 +103,8 @@ class Criterion:
         One of :data:`CRITERIA`.
     threshold : float or None
         The limit in the criterion's unit; ``None`` for ``lane-departure`` means the margin
-        ``(lane_width_m - vehicle width) / 2`` of each row's vehicle.
+        ``(lane_width_m - vehicle width) / 2`` of each row's vehicle; for ``lane-exit``, any
+        excursion (the ``lane_departed`` column).
     window : {"reaction", "record"}
         Lane departure only: ``"reaction"`` evaluates max abs Y up to the end of strong motion
         plus ``reaction_time_s`` (read from the envelope); ``"record"`` over the whole run.
@@ -143,7 +157,16 @@ class Criterion:
                 reaction_time_s=self.reaction_time_s,
                 lane_width_m=self.lane_width_m,
             )
+        if self.name == "lane-exit":
+            out.update(window="run", lane_width_m=LANE_WIDTH_M, column=self.columns[0])
         return out
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """``lane-exit``: the column it decides on (``lane_departed`` without a value)."""
+        if self.name == "lane-exit" and self.threshold is not None:
+            return ("max_lane_excursion_m",)
+        return (CRITERIA[self.name][0],)
 
 
 def check_threshold(name: str, threshold: float | None, lane_width_m: float = LANE_WIDTH_M) -> None:
@@ -166,7 +189,7 @@ def check_threshold(name: str, threshold: float | None, lane_width_m: float = LA
         )
     unit = CRITERIA[name][1]
     if threshold is None:
-        if name != "lane-departure":
+        if name not in ("lane-departure", "lane-exit"):
             raise ParameterError("criterion", f"{name!r} needs a value: {name}=X [{unit}]")
         return
     if name == "lift-off":
@@ -245,6 +268,12 @@ def parse_criterion(
     if not math.isfinite(lane_width_m) or lane_width_m <= 0:
         raise ParameterError("lane_width_m", f"must be > 0 [m], got {lane_width_m}")
     check_threshold(name, threshold, lane_width_m)
+    if name == "lane-exit" and lane_width_m != LANE_WIDTH_M:
+        raise ParameterError(
+            "lane_width_m",
+            f"lane-exit reads the lane departure the simulation computed for a "
+            f"{LANE_WIDTH_M:g} m lane; got {lane_width_m:g} m (use lane-departure for another)",
+        )
     return Criterion(name, threshold, window, float(reaction_time_s), float(lane_width_m))
 
 
@@ -282,6 +311,8 @@ def required_columns(criterion: Criterion) -> list[str]:
     """Summary columns :func:`evaluate` needs for ``criterion``."""
     if criterion.name == "sideslip":
         cols = ["max_friction_use_front", "max_friction_use_rear"]
+    elif criterion.name == "lane-exit":
+        cols = [*dict.fromkeys([*criterion.columns, "max_lane_excursion_m"])]
     else:
         cols = [CRITERIA[criterion.name][0]]
     if criterion.name == "lane-departure":
@@ -294,9 +325,11 @@ def required_columns(criterion: Criterion) -> list[str]:
 
 def check_columns(df: pd.DataFrame, columns: Iterable[str], source: str | Path | None) -> None:
     """Raise :class:`InputError` naming ``source`` and the first missing column."""
+    from quakedrive.sweep.store import missing_column_message
+
     for col in columns:
         if col not in df.columns:
-            raise InputError(source, "missing column of the sweep results table", key=col)
+            raise InputError(source, missing_column_message(col), key=col)
 
 
 def read_results(
@@ -329,6 +362,17 @@ def _numeric(df: pd.DataFrame, col: str, source) -> np.ndarray:
         row = int(np.flatnonzero(bad)[0])
         raise InputError(source, f"non-finite value in row {row} ({int(bad.sum())} rows)", key=col)
     return values
+
+
+def _boolean(df: pd.DataFrame, col: str, source) -> np.ndarray:
+    """A yes/no column (bool, or 0/1) as a bool array; anything else names the column."""
+    values = df[col].to_numpy()
+    ok = np.array([isinstance(v, (bool, np.bool_)) or v in (0, 1) for v in values], dtype=bool)
+    if not ok.all():
+        row = int(np.flatnonzero(~ok)[0])
+        msg = f"expected true/false, got {values[row]!r} in row {row} ({int((~ok).sum())} rows)"
+        raise InputError(source, msg, key=col)
+    return values.astype(bool)
 
 
 def windowed_displacement(
@@ -370,7 +414,8 @@ def response_values(
 ) -> np.ndarray:
     """The criterion's response per case, in its unit (what :func:`evaluate` compares).
 
-    lane-departure: windowed max abs Y [m]; sideslip: max of front and rear friction use;
+    lane-departure: windowed max abs Y [m]; lane-exit: the largest excursion beyond the lane
+    edge [m] (0 if the body stayed inside); sideslip: max of front and rear friction use;
     the others: their column.
     """
     check_columns(df, required_columns(criterion), source)
@@ -379,6 +424,8 @@ def response_values(
             _numeric(df, "max_friction_use_front", source),
             _numeric(df, "max_friction_use_rear", source),
         )
+    if criterion.name == "lane-exit":
+        return _numeric(df, "max_lane_excursion_m", source)
     if criterion.name == "lane-departure" and criterion.window == "reaction":
         t_end = _numeric(df, "t_strong_motion_end_s", source) + criterion.reaction_time_s
         dt = (
@@ -399,6 +446,8 @@ def thresholds(df: pd.DataFrame, criterion: Criterion, source=None) -> np.ndarra
     """The limit per case: the criterion's threshold, or each vehicle's lateral margin [m]."""
     if criterion.threshold is not None:
         return np.full(len(df), float(criterion.threshold))
+    if criterion.name == "lane-exit":  # any excursion beyond the edge
+        return np.zeros(len(df))
     widths = {v: vehicle_width(str(v)) for v in pd.unique(df["vehicle"])}
     return np.array(
         [lateral_margin(widths[v], criterion.lane_width_m) for v in df["vehicle"]], dtype=float
@@ -444,9 +493,11 @@ def evaluate(
         )
     value = response_values(df, criterion, source=source, envelope_dt_s=envelope_dt_s)
     limit = thresholds(df, criterion, source)
-    if criterion.name == "lift-off":
+    if criterion.name == "lane-exit" and criterion.threshold is None:
+        failed = _boolean(df, "lane_departed", source)
+    elif criterion.name == "lift-off":
         failed = value <= limit
-    elif criterion.name == "lane-departure":
+    elif criterion.name in ("lane-departure", "lane-exit"):
         failed = value > limit
     else:
         failed = value >= limit

@@ -51,7 +51,8 @@ def _criterion_options(f):
         "--criterion",
         "criterion_text",
         required=True,
-        help="Failure criterion: lane-departure[=M], lift-off, load-transfer[=LTR], sideslip, "
+        help="Failure criterion: lane-departure[=M], lane-exit[=M] (the whole run's body "
+        "footprint, with a driver too), lift-off, load-transfer[=LTR], sideslip, "
         "lateral-velocity=M_S, yaw-rate=RAD_S, abs-acc=M_S2.",
     )(f)
     return f
@@ -315,6 +316,7 @@ def closure(
     Example:
       quakedrive closure sweep-out --criterion lane-departure --rule "pga>=80" --rule "jma>=4.5"
       quakedrive closure sweep-out --criterion yaw-rate=0.1 --target 0.01 --plot roc.png --json
+      quakedrive closure sweep-out --criterion lane-exit --rule "jma>=5.5"   # with drivers
     """
     from quakedrive import closure as clo
     from quakedrive import criteria

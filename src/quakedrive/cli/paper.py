@@ -20,6 +20,7 @@ OPTION_NAMES = {
     "vehicle": "--vehicle",
     "seed": "--seed",
     "duration_scale": "--duration-scale",
+    "driver": "--driver",
 }
 
 
@@ -55,10 +56,28 @@ def _numbers(name: str, text: str | None) -> tuple[float, ...] | None:
     help="Shorten the synthetic motions by this factor (quick looks; real records unchanged).",
 )
 @deck_option
+@click.option(
+    "--driver",
+    default="none",
+    show_default=True,
+    metavar="NAME|FILE",
+    help="Run the cases again with this driver (a preset or a driver TOML; 'none': the "
+    "paper's open loop only) and add a lane-departure figure against JMA intensity.",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar on stderr.")
 @json_option
 def paper(
-    manifest, out_dir, pga_levels, speeds, vehicle, seed, duration_scale, deck, no_progress, as_json
+    manifest,
+    out_dir,
+    pga_levels,
+    speeds,
+    vehicle,
+    seed,
+    duration_scale,
+    deck,
+    driver,
+    no_progress,
+    as_json,
 ):
     """Reproduce the paper's study: Figs. 4, 9-17, their data and its claims.
 
@@ -73,10 +92,14 @@ def paper(
       quakedrive paper --records examples/records.toml --out paper-real --json
       quakedrive paper --pga-levels 200,600,1000 --speeds 100 --duration-scale 0.3
       quakedrive paper --deck transverse=1.5Hz:5% --out paper-viaduct   # on a viaduct
+      quakedrive paper --driver average --out paper-driver   # + lane departure, a driver
 
     \b
     --deck drives the car with the deck's motion (docs/viaduct.md); PGA levels stay those of
     the ground motion, and the claims (about the ground) are evaluated as usual.
+    --driver reruns the cases with a driver in the loop (docs/driver.md) and adds
+    lane_departure.png/.csv (open loop beside the driver); the paper's figures and claims
+    stay the open loop's.
     """
     from quakedrive.studies.paper import DEFAULT_PGA_LEVELS, run_paper
 
@@ -100,6 +123,7 @@ def paper(
                 seed=seed,
                 duration_scale=duration_scale,
                 deck=read_deck(deck),
+                driver=driver,
             )
     except ParameterError as err:
         if err.name not in OPTION_NAMES:

@@ -145,3 +145,49 @@ def fig_vs_index(cases: pd.DataFrame, spec: Mapping, speeds: Sequence[float]) ->
         ax.set_ylim(bottom=0)
     axes[0, 0].legend(fontsize=7)
     return fig
+
+
+def fig_lane_departure(table: pd.DataFrame, title: str = "") -> Figure:
+    """Lane departure against JMA intensity: (a) the share of cases whose body left the lane,
+    (b) the largest excursion beyond the lane edge; one colour per record, one line style per
+    driver (the open loop ``none`` dashed).
+
+    Parameters
+    ----------
+    table : DataFrame
+        :func:`quakedrive.studies.lane.lane_departure_by_intensity`: ``record``, ``driver``,
+        ``jma_intensity``, ``lane_departure_probability`` [-], ``max_lane_excursion_m`` [m].
+    title : str
+        Above the panels (e.g. the driver and the speeds).
+    """
+    fig, axes = _figure(1, 2, (9.6, 4.4), left=0.85, wspace=0.95, top=0.6 if title else 0.35)
+    records = list(pd.unique(table["record"]))
+    colours = {r: f"C{i % 10}" for i, r in enumerate(records)}
+    panels = (
+        ("lane_departure_probability", "Share of cases leaving the lane [-]"),
+        ("max_lane_excursion_m", "Largest excursion beyond the lane edge [m]"),
+    )
+    for k, (ax, (col, ylabel)) in enumerate(zip(axes[0], panels, strict=True)):
+        for (rec, drv), g in table.groupby(["record", "driver"], sort=False):
+            g = g.sort_values("jma_intensity")
+            j = records.index(rec)
+            ax.plot(
+                g["jma_intensity"],
+                g[col],
+                color=colours[rec],
+                ls="--" if drv == "none" else "-",
+                marker=_MARKERS[j % len(_MARKERS)],
+                ms=4,
+                lw=0.9,
+                label=f"{rec}, {'open loop' if drv == 'none' else drv}",
+            )
+        ax.set_xlabel(LABELS["jma_intensity"])
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"({chr(97 + k)})", fontsize=9, loc="left")
+        ax.grid(True, alpha=0.3)
+        ax.set_ylim(bottom=0)
+    axes[0, 0].set_ylim(-0.03, 1.03)
+    axes[0, 0].legend(fontsize=6)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig

@@ -101,6 +101,7 @@ def write_figures(
     synthetic: bool,
     step: Callable[[str], None],
     workers: int = 1,
+    lane: dict | None = None,
 ) -> Outputs:
     """Every figure and its CSV.
 
@@ -124,6 +125,9 @@ def write_figures(
         Called with a description for each index figure, once all are drawn.
     workers : int
         2: draw about half of the figures in a forked child process (see the module).
+    lane : dict, optional
+        With a driver (:func:`quakedrive.studies.paper.driver_cases`): the lane-departure
+        figure ``lane_departure`` and the driver's cases ``cases_driver.csv``.
     """
     from quakedrive.plots.paper import INDEX_FIGURES
 
@@ -131,6 +135,8 @@ def write_figures(
     label = " (synthetic)" if synthetic else ""
     _vehicle_and_input_figures(o, recs, veh, d11, band, float(speeds[0]), label)
     _response_figures(o, cases, fig12, speeds, label)
+    if lane is not None:
+        _lane_figure(o, lane, speeds, label)
     o.draw(workers)
     for stem in INDEX_FIGURES:
         step(f"figure {stem}")
@@ -217,3 +223,21 @@ def _response_figures(o: Outputs, cases, fig12: dict, speeds, label) -> None:
             stem,
             spec["caption"].format(speed=ref_speed) + label + ".",
         )
+
+
+def _lane_figure(o: Outputs, lane: dict, speeds, label) -> None:
+    """The driver run: lane departure against JMA intensity, open loop beside the driver."""
+    from quakedrive.plots.paper import fig_lane_departure
+
+    table = lane["table"]
+    o.table(lane["cases"].drop(columns=["lateral_displacement_envelope_m"], errors="ignore"),
+            "cases_driver")  # fmt: skip
+    o.table(table, "lane_departure")
+    sp = ", ".join(f"{float(s):g}" for s in speeds)
+    o.save(
+        lambda: fig_lane_departure(table, f"driver {lane['driver']} against the open loop"),
+        "lane_departure",
+        f"Lane departure against JMA instrumental intensity, per record: (a) share of the "
+        f"cases ({sp} km/h) whose body left the lane, (b) largest excursion beyond the lane "
+        f"edge [m]; solid: driver {lane['driver']}, dashed: the open loop{label}.",
+    )

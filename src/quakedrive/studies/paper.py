@@ -292,6 +292,7 @@ def run_paper(
     report: bool = True,
     sim_options: dict | None = None,
     deck: Any = None,
+    driver: Any = None,
 ) -> dict:
     """Reproduce the paper: Figs. 4 and 9-17, their data, ``summary.json`` and ``report.html``.
 
@@ -328,6 +329,13 @@ def run_paper(
         Run the study on a viaduct (:mod:`quakedrive.deck`, docs/viaduct.md): the vehicle is
         driven by the deck's motion; PGA levels are those of the ground motion; Fig. 11 and the
         intensity indices are the deck motion's.  The paper's claims are about the ground.
+    driver : str, Path or DriverParams, optional
+        ``None``/``"none"`` (the default): the paper's open loop, nothing else is run.  A
+        driver (a preset, a driver TOML; :func:`quakedrive.driver.get_driver`): the study's
+        cases are run again with this driver in the loop, and a figure of the lane departure
+        against JMA intensity per record, open loop beside the driver
+        (:mod:`quakedrive.studies.lane`), is added, with its data in ``summary.json``
+        (``lane_departure``).  The paper's figures and claims stay those of the open loop.
 
     Returns
     -------
@@ -340,15 +348,20 @@ def run_paper(
     levels = _positive_list("pga_levels", pga_levels)
     speeds = _positive_list("speeds", speeds)
     harmonic_freqs = _positive_list("harmonic_freqs", harmonic_freqs)
+    drv = _get_driver(driver)  # before the output folder is made
     out, sim_options = _check_run(duration_scale, out_dir), dict(sim_options or {})
     t_all, ref = time.perf_counter(), speeds[0]
     recs = load_records(records, seed=seed, duration_scale=duration_scale)
-    n = 3 * len(recs) + len(harmonic_freqs) + 2 + len(INDEX_FIGURES)  # steps reported
-    run = _Run(n, _progress.callback(progress))
+    n = (3 + (drv is not None)) * len(recs) + len(harmonic_freqs) + 2 + len(INDEX_FIGURES)
+    run = _Run(n, _progress.callback(progress))  # n: the steps reported
     with run.timed("prepare_s"):
         prepare_records(recs, band, run.step, deck)
     with run.timed("batches_s"):
         cases = simulate_cases(recs, levels, speeds, vehicle, sim_options, run.step)
+    lane = None
+    if drv is not None:
+        with run.timed("driver_batches_s"):
+            lane = driver_cases(recs, cases, levels, speeds, vehicle, sim_options, drv, run.step)
     with run.timed("fig12_s"):
         fig12 = fig12_histories(recs, vehicle, ref, sim_options, run.step)
     with run.timed("fig4_fig9_s"):
@@ -360,7 +373,7 @@ def run_paper(
     with run.timed("figures_s"):
         figs = write_figures(
             out, recs=recs, cases=cases, veh=veh, fig12=fig12, d11=d11, band=band,
-            speeds=speeds, synthetic=all(r.synthetic for r in recs), step=run.step,
+            speeds=speeds, synthetic=all(r.synthetic for r in recs), step=run.step, lane=lane,
         )  # fmt: skip
     run.step("done")
     run.timings["total_s"] = time.perf_counter() - t_all
@@ -370,7 +383,52 @@ def run_paper(
     if deck is not None:
         settings["deck"] = deck.to_dict()
     summary = build_summary(recs, settings, cases, veh, fig12, ranking, claims, figs, run.timings)
+    if lane is not None:
+        summary["settings"]["driver"] = drv.name
+        summary["lane_departure"] = lane_summary(lane)
     return write_summary(summary, out, report)
+
+
+def _get_driver(driver):
+    """The study's driver: None (the open loop) or a DriverParams (:func:`get_driver`)."""
+    from quakedrive.driver import get_driver
+
+    return get_driver("none" if driver is None else driver)
+
+
+def driver_cases(recs, cases, levels, speeds, vehicle, sim_options, drv, step) -> dict:
+    """Step 2b (with a driver): the cases again with ``drv`` in the loop, and the lane
+    departure table of the open loop beside the driver
+    (:func:`quakedrive.studies.lane.lane_departure_by_intensity`).
+
+    Returns ``{"driver": name, "cases": the driver's rows, "table": the lane table}``.
+    """
+    from quakedrive.studies.lane import lane_departure_by_intensity
+
+    dcases = simulate_cases(recs, levels, speeds, vehicle, {**sim_options, "driver": drv}, step)
+    both = pd.concat(
+        [cases.assign(driver="none"), dcases.assign(driver=drv.name)], ignore_index=True
+    )
+    return {"driver": drv.name, "cases": dcases, "table": lane_departure_by_intensity(both)}
+
+
+def lane_summary(lane: dict) -> dict:
+    """``summary.json``'s ``lane_departure``: the driver, the lane, and per record and driver
+    the share of departures and the largest excursion against JMA intensity."""
+    from quakedrive.criteria import LANE_WIDTH_M
+    from quakedrive.studies.lane import lane_departure_summary
+
+    dc = lane["cases"]
+    return {
+        "driver": lane["driver"],
+        "lane_width_m": LANE_WIDTH_M,
+        "speeds_kmh": sorted(float(s) for s in pd.unique(dc["speed_kmh"])),
+        "driver_cases": {
+            "n": int(len(dc)),
+            "status_counts": {str(k): int(v) for k, v in dc["status"].value_counts().items()},
+        },
+        "records": lane_departure_summary(lane["table"]),
+    }
 
 
 def _claims(recs, cases, speeds, ranking, veh, fig12, d11) -> list[dict]:

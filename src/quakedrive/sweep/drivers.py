@@ -112,7 +112,8 @@ def _population(v: dict, key: str, base: Path, errors: list) -> list[DriverSpec]
     for name, x in (("population", n), ("seed", seed)):
         low = 1 if name == "population" else 0
         if isinstance(x, bool) or not isinstance(x, int) or x < low:
-            errors.append((f"{key}.{name}", f"expected an integer >= {low}, got {x!r}"))
+            got = "it is missing" if x is None else f"got {x!r}"
+            errors.append((f"{key}.{name}", f"expected an integer >= {low}, {got}"))
             return []
     try:
         pop = load_population_spec(_population_file(v, key, base))
@@ -184,13 +185,12 @@ def parse_braking(value: Any, drivers, errors: list):
     if drivers is None or any(d.is_open_loop for d in drivers):
         msg = "braking needs a driver (it brakes after its reaction time): drivers holds 'none'"
         errors.append(("braking", msg + (" (the default)" if drivers is None else "")))
-    if bad:
-        return None
-    try:
-        return BrakingScenario(**value)
+    try:  # the known keys are checked even next to an unknown one
+        scenario = BrakingScenario(**{k: v for k, v in value.items() if k in BRAKING_KEYS})
     except QuakedriveError as err:
         errors.append((f"braking.{getattr(err, 'name', '')}", getattr(err, "message", str(err))))
         return None
+    return None if bad else scenario
 
 
 def braking_key(braking) -> str | None:

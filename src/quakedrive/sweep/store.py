@@ -340,6 +340,16 @@ def _result_files(path: Path) -> list[Path]:
     return parts
 
 
+#: columns that results of an older quakedrive lack: since the driver in the loop (issue 11)
+NEWER_COLUMNS = ("driver", "lane_departed", "max_lane_excursion_m", "lane_returned")
+
+
+def missing_column_message(col: str) -> str:
+    """The one message of a missing column (with a hint for the columns of NEWER_COLUMNS)."""
+    hint = " (results of a quakedrive before issue 11 lack it: run the sweep again)"
+    return "missing column of the sweep results table" + (hint if col in NEWER_COLUMNS else "")
+
+
 def read_results(
     out: str | Path,
     columns: Iterable[str] | None = None,
@@ -391,7 +401,7 @@ def read_results(
         want = [c for c in want if c != "case_id" or names is None or c in names]
     for col in [*(want or []), *require]:
         if names is not None and col not in names:
-            raise InputError(path, "missing column of the sweep results table", key=col)
+            raise InputError(path, missing_column_message(col), key=col)
     df = _read_all(files, want, schema)
     if "case_id" in df.columns:
         df = df.drop_duplicates("case_id", keep="first")
