@@ -494,6 +494,31 @@ BAD = [
         lambda d: ["paper", "--out", str(d["a_file"] / "sub"), "--pga-levels", "300"],
         ["sub"],
     ),
+    (
+        "paper",
+        lambda d: ["paper", "--out", str(d["root"] / "p1"), "--driver", "sleepy"],
+        ["--driver", "sleepy"],
+    ),
+    (
+        "paper",
+        lambda d: ["paper", "--out", str(d["root"] / "p1"), "--driver", str(d["garbage"])],
+        ["garbage.txt"],
+    ),
+    (
+        "sweep",
+        lambda d: ["sweep", str(_edit(d, 'drivers = ["sleepy"]')), "--out", str(d["root"] / "s1")],
+        ["[drivers[1]]", "sleepy"],
+    ),
+    (
+        "sweep",
+        lambda d: [
+            "sweep",
+            str(_edit(d, "[braking]\ndecel_g = 0.3")),
+            "--out",
+            str(d["root"] / "s2"),
+        ],
+        ["[braking]", "driver"],
+    ),
     ("sweep", lambda d: ["sweep", str(d["garbage"]), "--out", str(d["root"] / "s1")], ["TOML"]),
     ("sweep", lambda d: ["sweep", str(d["empty"]), "--out", str(d["root"] / "s1")], ["[records]"]),
     (

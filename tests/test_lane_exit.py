@@ -231,6 +231,10 @@ def test_paper_with_driver_none_is_the_paper(tmp_path):
     assert _same_file(tmp_path, "cases.csv")
     assert not (tmp_path / "b" / "lane_departure.png").exists()
     assert a["outputs"]["figures"] == b["outputs"]["figures"]
+    written = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert written == sorted(p.name for p in (tmp_path / "b").iterdir())
+    for name in written:  # every figure and table bit for bit (summary.json: its timings)
+        assert name == "summary.json" or _same_file(tmp_path, name), name
 
 
 def test_paper_refuses_an_unknown_driver_before_it_writes(tmp_path):
@@ -261,3 +265,23 @@ def test_paper_with_a_driver_adds_the_lane_figure_and_keeps_the_claims(tmp_path)
     for f in ("lane_departure.png", "lane_departure.csv", "cases_driver.csv"):
         assert (tmp_path / "b" / f).stat().st_size > 0
     assert "lane_departure.png" in b["outputs"]["figures"]
+
+
+def test_cli_lane_exit_on_old_results_exits_3_naming_the_column(tmp_path, capsys):
+    from quakedrive.cli import main
+
+    old = _frame().drop(columns=["lane_departed", "max_lane_excursion_m", "driver"])
+    old["pga_transverse_cm_s2"] = 100.0 * old["scale"]
+    old.to_parquet(tmp_path / "old.parquet")
+    rc = main(["fragility", str(tmp_path / "old.parquet"), "--criterion", "lane-exit", "--json"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 3 and len(err) == 1
+    assert "old.parquet" in err[0] and "lane_departed" in err[0] and "issue 11" in err[0]
+    # the same table with the columns: the criterion runs
+    _frame().assign(pga_transverse_cm_s2=lambda d: 100.0 * d["scale"]).to_parquet(
+        tmp_path / "new.parquet"
+    )
+    rc = main(["closure", str(tmp_path / "new.parquet"), "--criterion", "lane-exit", "--json",
+               "--rule", "jma>=6"])  # fmt: skip
+    out = capsys.readouterr()
+    assert rc == 0, out.err
