@@ -20,31 +20,12 @@ from quakedrive.sweep.cases import make_task
 from quakedrive.sweep.drivers import case_key, driver_key, params_digest
 from quakedrive.sweep.runner import driver_options, run_task
 from quakedrive.sweep.spec import RecordSpec, VehicleSpec
+from test_sweep_decks import _spec  # the same two records and levels
 
 _DRIVER_KERNEL = "driver" in inspect.signature(quakedrive.simulation.simulate_batch).parameters
 needs_kernel = pytest.mark.skipif(
     not _DRIVER_KERNEL, reason="needs the driver kernel (branch k11steer)"
 )
-
-DT = 0.01
-
-
-def _spec(tmp_path: Path, extra: str = "") -> Path:
-    data = tmp_path / "data"
-    data.mkdir(exist_ok=True)
-    for i in range(2):
-        rng = np.random.default_rng(i)
-        t = np.arange(600) * DT
-        acc = 100.0 * (np.sin(np.pi * t / t[-1]) ** 2)[:, None] * rng.standard_normal((600, 3))
-        np.savetxt(data / f"st{i}.txt", acc, fmt="%.6f")
-    spec = tmp_path / "spec.toml"
-    spec.write_text(
-        'records = "data/*.txt"\n'
-        'reader_options = { format = "text", columns = ["NS", "EW", "UD"], units = "cm/s2", '
-        f"dt = {DT} }}\n"
-        'pga_cm_s2 = [100.0, 300.0]\nspeed_kmh = [100.0]\nvehicles = ["compact"]\n' + extra
-    )
-    return spec
 
 
 def _driver_file(tmp_path: Path, text: str = "[parameters]\nreaction_time_s = 0.7\n") -> Path:
@@ -295,5 +276,10 @@ def test_sweep_with_braking_end_to_end(tmp_path):
     run_sweep(spec, tmp_path / "out", workers=1)
     df = pd.read_parquet(tmp_path / "out")
     assert len(df) == spec.n_cases and (df["driver"] == "average").all()
-    # braking at 0.3 g from 100 km/h for at most 6 s - 0.5 s - the reaction time: slower
-    assert (df["final_speed_kmh"] < 100.0).all()
+    assert (df["status"] == "ok").all() and df["brake_demand_met"].all()
+    # 0.3 g from the warning + the driver's reaction time to the end of the 6 s record: the
+    # speed falls by a (t_end - t_brake) (still ground would give exactly that; the shaking
+    # here is small), within 3 % of the drop
+    t_brake = 0.5 + get_driver("average").reaction_time_s
+    drop = 0.3 * 9.80665 * (df["t_end_s"] - t_brake) * 3.6
+    np.testing.assert_allclose(100.0 - df["final_speed_kmh"], drop, rtol=0.03)
