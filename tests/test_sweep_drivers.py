@@ -283,3 +283,36 @@ def test_sweep_with_braking_end_to_end(tmp_path):
     t_brake = 0.5 + get_driver("average").reaction_time_s
     drop = 0.3 * 9.80665 * (df["t_end_s"] - t_brake) * 3.6
     np.testing.assert_allclose(100.0 - df["final_speed_kmh"], drop, rtol=0.03)
+
+
+# -- the orchestration with drivers (a stand-in runner: no kernel needed) -------------------
+def _rows_with_driver(task):
+    from test_sweep_safety import fake_rows
+
+    df = pd.DataFrame(fake_rows(task))
+    df["driver"] = "none" if task.driver is None else task.driver.label
+    return df
+
+
+def _average_fails(task):
+    if task.driver.label == "average":
+        raise RuntimeError("not yet")
+    return _rows_with_driver(task)
+
+
+def test_a_sweep_with_drivers_resumes_to_every_case_once(tmp_path, thread_client):
+    from quakedrive.sweep import read_results
+
+    spec = load_spec(_spec(tmp_path, 'drivers = ["none", "average"]\nbatch_size = 1\n'))
+    out = tmp_path / "out"
+    first = run_sweep(spec, out, client=thread_client, runner=_average_fails)
+    assert first.state == "incomplete" and first.summary["failed"] == spec.n_cases // 2
+    again = run_sweep(
+        spec, out, client=thread_client, runner=_rows_with_driver, resume=True, retry_failed=True
+    )
+    assert again.state == "complete" and again.run_cases == spec.n_cases // 2
+    df = read_results(out)
+    assert len(df) == spec.n_cases and df["case_id"].is_unique
+    assert sorted(df["case_id"]) == sorted(_ids(spec))
+    assert (df.groupby("driver").size() == spec.n_cases // 2).all()
+    assert (df["status"] == "ok").all()
