@@ -162,6 +162,7 @@ RENAMED = {"si_transverse_cm_s": "si_cm_s"}
 #: validity columns of issue 10 (every golden case is within the model's validity: checked below)
 ADDED = {"processing", "valid", "validity", "deck", "ground_pga_transverse_cm_s2"}
 ADDED |= {"t_two_wheel_lift_s"}  # issue 12: a new column (inf/null without a two-wheel lift)
+ADDED |= {"driver"}  # issue 11: the sweep's driver column ("none": the open loop)
 
 
 def _renamed(obj):

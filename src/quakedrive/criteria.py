@@ -352,7 +352,8 @@ def usable_cases(df: pd.DataFrame) -> tuple[pd.DataFrame, int]:
     return df.loc[~bad].reset_index(drop=True), int(bad.sum())
 
 
-def _numeric(df: pd.DataFrame, col: str, source) -> np.ndarray:
+def numeric_column(df: pd.DataFrame, col: str, source) -> np.ndarray:
+    """A column as finite floats; a non-numeric or non-finite value names the column."""
     try:
         values = df[col].to_numpy(dtype=float)
     except (TypeError, ValueError):
@@ -364,7 +365,7 @@ def _numeric(df: pd.DataFrame, col: str, source) -> np.ndarray:
     return values
 
 
-def _boolean(df: pd.DataFrame, col: str, source) -> np.ndarray:
+def boolean_column(df: pd.DataFrame, col: str, source) -> np.ndarray:
     """A yes/no column (bool, or 0/1) as a bool array; anything else names the column."""
     values = df[col].to_numpy()
     ok = np.array([isinstance(v, (bool, np.bool_)) or v in (0, 1) for v in values], dtype=bool)
@@ -421,15 +422,15 @@ def response_values(
     check_columns(df, required_columns(criterion), source)
     if criterion.name == "sideslip":
         return np.maximum(
-            _numeric(df, "max_friction_use_front", source),
-            _numeric(df, "max_friction_use_rear", source),
+            numeric_column(df, "max_friction_use_front", source),
+            numeric_column(df, "max_friction_use_rear", source),
         )
     if criterion.name == "lane-exit":
-        return _numeric(df, "max_lane_excursion_m", source)
+        return numeric_column(df, "max_lane_excursion_m", source)
     if criterion.name == "lane-departure" and criterion.window == "reaction":
-        t_end = _numeric(df, "t_strong_motion_end_s", source) + criterion.reaction_time_s
+        t_end = numeric_column(df, "t_strong_motion_end_s", source) + criterion.reaction_time_s
         dt = (
-            _numeric(df, "envelope_dt_s", source)
+            numeric_column(df, "envelope_dt_s", source)
             if "envelope_dt_s" in df.columns
             else envelope_dt_s
         )
@@ -439,7 +440,7 @@ def response_values(
             return windowed_displacement(df["lateral_displacement_envelope_m"], t_end, dt)
         except (TypeError, ValueError) as err:
             raise InputError(source, str(err), key="lateral_displacement_envelope_m") from None
-    return _numeric(df, CRITERIA[criterion.name][0], source)
+    return numeric_column(df, CRITERIA[criterion.name][0], source)
 
 
 def thresholds(df: pd.DataFrame, criterion: Criterion, source=None) -> np.ndarray:
@@ -494,7 +495,7 @@ def evaluate(
     value = response_values(df, criterion, source=source, envelope_dt_s=envelope_dt_s)
     limit = thresholds(df, criterion, source)
     if criterion.name == "lane-exit" and criterion.threshold is None:
-        failed = _boolean(df, "lane_departed", source)
+        failed = boolean_column(df, "lane_departed", source)
     elif criterion.name == "lift-off":
         failed = value <= limit
     elif criterion.name in ("lane-departure", "lane-exit"):

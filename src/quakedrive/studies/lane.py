@@ -51,7 +51,7 @@ def lane_departure_by_intensity(
     InputError
         A column is missing (results of a version before the driver) or holds bad values.
     """
-    from quakedrive.criteria import _boolean, _numeric, check_columns
+    from quakedrive.criteria import boolean_column, check_columns, numeric_column
 
     check_columns(cases, LANE_COLUMNS, source)
     d = cases
@@ -64,9 +64,9 @@ def lane_departure_by_intensity(
         {
             "record": d["record"].astype(str).to_numpy(),
             "driver": d["driver"].astype(str).to_numpy(),
-            "jma_intensity": _numeric(d, "jma_intensity", source),
-            "departed": _boolean(d, "lane_departed", source).astype(float),
-            "excursion": _numeric(d, "max_lane_excursion_m", source),
+            "jma_intensity": numeric_column(d, "jma_intensity", source),
+            "departed": boolean_column(d, "lane_departed", source).astype(float),
+            "excursion": numeric_column(d, "max_lane_excursion_m", source),
         }
     )
     if (d["excursion"] < 0).any():
