@@ -120,6 +120,8 @@ def _table(status, valid, **cols):
         "lateral_displacement_envelope_m": [[0.01, 0.01]] * n,
         "envelope_dt_s": [0.5] * n,
         "t_strong_motion_end_s": [0.0] * n,
+        "lane_departed": [False] * n,  # the whole run's lane criterion (issue 11)
+        "max_lane_excursion_m": [0.0] * n,
         "status": status,
         "valid": valid,
     }
