@@ -168,6 +168,7 @@ ADDED |= {"max_lane_excursion_m", "lane_returned", "max_steering_wheel_deg"}
 ADDED |= {"max_steering_wheel_rate_deg_s"}
 #: issue 11, braking: new columns (no braking in the golden runs: checked below)
 ADDED |= {"t_stop_s", "distance_m", "final_speed_kmh", "brake_demand_met", "max_wheel_slip_ratio"}
+ADDED |= {"driver"}  # issue 11: the sweep's driver column ("none": the open loop)
 
 
 def _renamed(obj):

@@ -58,6 +58,7 @@ CASE_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("record", pa.string()),
     ("station", pa.string()),
     ("vehicle", pa.string()),
+    ("driver", pa.string()),  # "none": the open loop (issue 11; older sweeps lack it)
     ("azimuth_deg", pa.float64()),
     ("speed_kmh", pa.float64()),
     ("pga_target_cm_s2", pa.float64()),
@@ -318,7 +319,7 @@ def stored_status(out: str | Path) -> pd.DataFrame:
 
 
 #: the order of :func:`read_results` with ``sort=True``
-SORT_COLUMNS = ("record", "vehicle", "azimuth_deg", "pga_target_cm_s2", "speed_kmh")
+SORT_COLUMNS = ("record", "vehicle", "driver", "azimuth_deg", "pga_target_cm_s2", "speed_kmh")
 
 
 def _result_files(path: Path) -> list[Path]:
@@ -337,6 +338,16 @@ def _result_files(path: Path) -> list[Path]:
             + (f" ({what})" if what else " (the folder is empty)"),
         )
     return parts
+
+
+#: columns that results of an older quakedrive lack: since the driver in the loop (issue 11)
+NEWER_COLUMNS = ("driver", "lane_departed", "max_lane_excursion_m", "lane_returned")
+
+
+def missing_column_message(col: str) -> str:
+    """The one message of a missing column (with a hint for the columns of NEWER_COLUMNS)."""
+    hint = " (results of a quakedrive before issue 11 lack it: run the sweep again)"
+    return "missing column of the sweep results table" + (hint if col in NEWER_COLUMNS else "")
 
 
 def read_results(
@@ -390,7 +401,7 @@ def read_results(
         want = [c for c in want if c != "case_id" or names is None or c in names]
     for col in [*(want or []), *require]:
         if names is not None and col not in names:
-            raise InputError(path, "missing column of the sweep results table", key=col)
+            raise InputError(path, missing_column_message(col), key=col)
     df = _read_all(files, want, schema)
     if "case_id" in df.columns:
         df = df.drop_duplicates("case_id", keep="first")
