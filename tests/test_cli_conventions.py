@@ -445,6 +445,17 @@ BAD = [
     ("run", lambda d: ["run", _r(d), *TEXT, "--azimuth", "inf"], ["--azimuth"]),
     ("run", lambda d: ["run", _r(d), *TEXT, "--band", "0,1"], ["--band"]),
     ("run", lambda d: ["run", _r(d), *TEXT, "--band", "nan,3"], ["--band"]),
+    ("run", lambda d: ["run", _r(d), *TEXT, "--warning", "2", "--brake", "0.3"], ["--brake"]),
+    (
+        "run",
+        lambda d: ["run", _r(d), *TEXT, "--driver", "average", "--warning", "2", "--brake", "3"],
+        ["--brake", "1.5"],
+    ),
+    (
+        "run",
+        lambda d: ["run", _r(d), *TEXT, "--driver", "average", "--warning", "-1", "--brake", ".3"],
+        ["--warning"],
+    ),
     ("run", lambda d: ["run", str(d["root"]), *TEXT], ["directory"]),
     ("run", lambda d: ["run", str(d["garbage"])], ["garbage.txt", "unknown format"]),
     ("run", lambda d: ["run", str(d["root"] / "none.AT2")], ["none.AT2", "no such file"]),

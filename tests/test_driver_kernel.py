@@ -370,3 +370,22 @@ def test_cli_run_with_a_driver(tmp_path, capsys, records_dir):
     assert main(["run", *files, "--driver", "nobody"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "driver" in err[0]
+
+
+def test_cli_run_brakes_on_a_warning(capsys, records_dir):
+    """run --warning T --brake G: the driver brakes from T + their reaction time; on the
+    nearly still first seconds of the record the stop is the closed form u0 t_b + u0^2/(2a)
+    to well within 2 % (the fade of D10 and the ground's small push make the difference)."""
+    import json
+
+    folder = records_dir / "01_kobe_1995_JMA_Kobe"
+    files = [str(folder / f"RSN1106_KOBE_KJM{c}.AT2") for c in ("000", "090", "-UP")]
+    argv = ["run", *files, "--pga", "100", "--driver", "average", "--warning", "1", "--brake"]
+    assert main([*argv, "0.3", "--json"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    u0, a, t_b = 100 / 3.6, 0.3 * 9.80665, 1.0 + 1.25  # average: reaction 1.25 s (Green 2000)
+    assert js["brake_demand_met"] and js["final_speed_kmh"] < 0.1
+    assert js["distance_m"] == pytest.approx(u0 * t_b + u0**2 / (2 * a), rel=0.02)
+    assert js["t_stop_s"] == pytest.approx(t_b + u0 / a, rel=0.02)
+    assert main([*argv[:-1]]) == 2  # --warning without --brake: a usage error
+    assert "together" in capsys.readouterr().err

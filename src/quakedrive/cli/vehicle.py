@@ -276,6 +276,21 @@ def harmonic(freqs, amplitude, speed, vehicle, plot, as_json):
     show_default=True,
     help="Steering driver: none (open loop), a preset (quakedrive drivers) or a TOML file.",
 )
+@click.option(
+    "--warning",
+    type=float,
+    default=None,
+    help="Early warning at this time [s from the record's start]; the driver brakes after "
+    "their reaction time (needs --brake and --driver).",
+)
+@click.option("--brake", type=float, default=None, help="Deceleration demand [g] after --warning.")
+@click.option(
+    "--target-speed",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="Speed the driver brakes down to [km/h] (0: a stop).",
+)
 @deck_option
 @json_option
 def run(
@@ -289,6 +304,9 @@ def run(
     out,
     plot,
     driver,
+    warning,
+    brake,
+    target_speed,
     deck,
     as_json,
     **reader,
@@ -303,6 +321,8 @@ def run(
     structure's modes and the deck's absolute acceleration drives the vehicle (docs/viaduct.md).
     With --driver a two-point steering driver keeps the lane after their reaction time
     (docs/driver.md); the summary gains t_driver_start_s, lane departure and peak steering.
+    With --warning T --brake G the driver brakes at G from T + their reaction time (an
+    earthquake early warning, docs/driver.md sec. 4): t_stop_s, distance_m, final_speed_kmh.
 
     \b
     Example:
@@ -313,6 +333,8 @@ def run(
           --pga 400 --deck transverse=1.5Hz:5%,vertical=3Hz:2%
       quakedrive run RSN1106_KOBE_KJM000.AT2 RSN1106_KOBE_KJM090.AT2 RSN1106_KOBE_KJM-UP.AT2 \\
           --pga 400 --driver average --json
+      quakedrive run RSN1106_KOBE_KJM000.AT2 RSN1106_KOBE_KJM090.AT2 RSN1106_KOBE_KJM-UP.AT2 \\
+          --pga 400 --driver average --warning 2 --brake 0.3
     """
     from quakedrive.deck import apply_deck
     from quakedrive.driver import get_driver
@@ -329,6 +351,7 @@ def run(
             raise InputError(path, "no such file")
     car = _vehicle(vehicle)
     drv = get_driver(driver)  # a bad name or file: exit 3 naming it, before the record is read
+    braking = _braking_options(warning, brake, target_speed, drv)
     gm = read_record([str(p) for p in files], **reader)
     kwargs = {"pga": pga, "band": bandpass}
     if azimuth is not None:
@@ -337,7 +360,7 @@ def run(
         kwargs["transverse"] = transverse or "NS"
     motion = prepare(gm, **kwargs)
     motion = apply_deck(motion, structure)  # the ground itself when there is no deck
-    res = simulate(motion, vehicle=car, speed_kmh=speed, driver=drv)
+    res = simulate(motion, vehicle=car, speed_kmh=speed, driver=drv, braking=braking)
     summary = dict(res.summary())
     label = f"{motion.name or files[0].name}: PGA {motion.ground_pga_transverse_cm_s2:.0f} cm/s2"
     if motion.deck:
@@ -393,6 +416,26 @@ def _check_run_options(transverse, azimuth, pga, speed) -> None:
             )
     if not (math.isfinite(speed) and speed >= 0):  # 0 is standstill (docs/model.md)
         raise ParameterError("--speed", f"must be a finite number >= 0, got {speed}")
+
+
+def _braking_options(warning, brake, target_speed, drv):
+    """``run``'s --warning/--brake/--target-speed as a BrakingScenario (None without them);
+    errors name the option (braking needs a driver: their reaction time)."""
+    from quakedrive.driver.braking import BrakingScenario
+
+    if warning is None and brake is None:
+        if target_speed != 0.0:
+            raise click.UsageError("--target-speed needs --warning and --brake")
+        return None
+    if warning is None or brake is None:
+        raise click.UsageError("give --warning SECONDS and --brake G together")
+    if drv is None:
+        raise ParameterError("--brake", "braking needs a driver (their reaction time): --driver")
+    option = {"warning_time_s": "--warning", "decel_g": "--brake"}
+    try:
+        return BrakingScenario(warning, brake, target_speed)
+    except ParameterError as err:
+        raise ParameterError(option.get(err.name, "--target-speed"), err.message) from None
 
 
 def _write_run(out, plot, res, summary, applied, motion, label) -> list:
