@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import atexit
+import gc
 import json
 import math
 import sys
@@ -17,6 +19,27 @@ from quakedrive.jsonable import to_jsonable
 
 #: Modules whose floating-point RuntimeWarnings (overflow, invalid value) end a command.
 NUMERIC_WARNING_MODULES = r"(numpy|scipy|pandas|quakedrive)(\.|$)"
+#: The garbage collector's thresholds while a command runs (Python's default: 700, 10, 10).
+#: A command imports scipy, matplotlib, numba and pandas (a few hundred thousand long-lived
+#: objects), and with the default third threshold Python walks all of them in 5-6 full
+#: collections, 0.5-0.75 s of the paper study's warm run (docs/paper.md, "Run time"). 100 makes a
+#: full collection ten times rarer; the young generations are collected as before.
+GC_THRESHOLDS = (700, 10, 100)
+_exit_freeze: list[bool] = []
+
+
+def _freeze_at_exit() -> None:
+    """Let the interpreter exit without walking every object: ``gc.freeze`` at exit.
+
+    Python's shutdown runs full collections while it tears down the modules; with scipy,
+    numba, matplotlib and pandas loaded that took 0.4-0.8 s of every command's wall time.
+    Frozen objects are still freed by reference counting; only cyclic garbage left at exit is
+    not collected (the process is ending).  Registered once per process, run at its exit (so a
+    test process that calls the CLI in-process is only affected when it ends).
+    """
+    if not _exit_freeze:
+        _exit_freeze.append(True)
+        atexit.register(gc.freeze)
 
 
 def run_main(group: click.Group, argv: list[str] | None = None) -> int:
@@ -27,9 +50,17 @@ def run_main(group: click.Group, argv: list[str] | None = None) -> int:
     the command stops with one line (exit 3) instead of printing warnings and then a result
     computed from infinities.
     """
-    with warnings.catch_warnings():
-        warnings.filterwarnings("error", category=RuntimeWarning, module=NUMERIC_WARNING_MODULES)
-        return _run_main(group, argv)
+    _freeze_at_exit()
+    thresholds = gc.get_threshold()
+    gc.set_threshold(*GC_THRESHOLDS)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings(
+                "error", category=RuntimeWarning, module=NUMERIC_WARNING_MODULES
+            )
+            return _run_main(group, argv)
+    finally:
+        gc.set_threshold(*thresholds)
 
 
 def _run_main(group: click.Group, argv: list[str] | None) -> int:
