@@ -5,6 +5,10 @@ on the paper study's ten figures that was half of ``savefig`` (about 1.5 s of th
 The figures here have known contents (one axis label and tick labels of at most ~6 characters
 per side), so margins fixed in inches -- the same on every figure size -- leave room for them
 without measuring.  A figure whose labels are longer gives wider margins explicitly.
+
+Panel titles go through :func:`title`, at a fixed height: matplotlib's automatic title
+placement measures the y axis (tick labels, offset text) of every titled panel at each draw,
+about a sixth of the paper figures' drawing time.
 """
 
 from __future__ import annotations
@@ -69,3 +73,15 @@ def suptitle(fig: Figure, axes: np.ndarray, text: str, fontsize: float = 10, roo
     for ax in axes.flat:  # GridSpec.update does not move axes made by Figure.subplots
         ax.set_position(ax.get_subplotspec().get_position(fig))
     fig.suptitle(text, fontsize=fontsize, y=1.0 - 0.06 / h, va="top")
+
+
+def title(ax, text: str, **kw):
+    """A panel title at the top edge of ``ax`` (``y=1`` plus the usual padding), placed without
+    measuring the axes.
+
+    matplotlib's automatic placement only moves a title up when tick labels or the axis label
+    are on top, or when a y-axis offset text (``1e-5``, ``+1000``) would overlap it; the panels
+    here have neither, so the title lands where it would anyway.  ``kw``: as
+    :meth:`matplotlib.axes.Axes.set_title` (``fontsize``, ``loc``).
+    """
+    return ax.set_title(text, y=1.0, **kw)

@@ -13,6 +13,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from quakedrive.plots.layout import figure as _figure
+from quakedrive.plots.layout import title as _title
 
 #: Axis labels (with units) of the case columns.
 LABELS = {
@@ -84,7 +85,8 @@ def fig10_inputs(histories: Sequence[pd.DataFrame]) -> Figure:
         a = h["acc_transverse_cm_s2"].to_numpy()
         ax.plot(h["time_s"], a, color="k", lw=0.5)
         ax.set_ylabel("[cm/s$^2$]")
-        ax.set_title(
+        _title(
+            ax,
             f"({chr(97 + k)}) {h['record'].iloc[0]}  (max {np.max(np.abs(a)):.0f} cm/s$^2$)",
             fontsize=9,
             loc="left",
@@ -140,7 +142,7 @@ def fig_vs_index(cases: pd.DataFrame, spec: Mapping, speeds: Sequence[float]) ->
             ax.plot(g[x], g[y], marker=_MARKERS[j % len(_MARKERS)], ms=4, lw=0.8, label=name)
         ax.set_xlabel(LABELS.get(x, x))
         ax.set_ylabel(LABELS.get(y, y))
-        ax.set_title(f"({chr(97 + k)}) {sp:g} km/h", fontsize=9, loc="left")
+        _title(ax, f"({chr(97 + k)}) {sp:g} km/h", fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
         ax.set_ylim(bottom=0)
     axes[0, 0].legend(fontsize=7)

@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 
 from quakedrive.plots.layout import figure as _figure
 from quakedrive.plots.layout import suptitle
+from quakedrive.plots.layout import title as _title
 
 
 def fig4_transfer(
@@ -49,7 +50,7 @@ def fig4_transfer(
             color="tab:red",
         )
     if title:
-        ax.set_title(title, fontsize=10)
+        _title(ax, title, fontsize=10)
     return fig
 
 
@@ -84,8 +85,8 @@ def fig9_harmonic(
     ax_a.set_ylim(bottom=0)
     ax_p.set_ylabel("Phase delay [deg]")
     ax_p.set_xlabel("Frequency [Hz]")
-    ax_a.set_title("(a) amplitude ratio", fontsize=10, loc="left")
-    ax_p.set_title("(b) phase delay", fontsize=10, loc="left")
+    _title(ax_a, "(a) amplitude ratio", fontsize=10, loc="left")
+    _title(ax_p, "(b) phase delay", fontsize=10, loc="left")
     for ax in (ax_a, ax_p):
         ax.grid(True, which="both", alpha=0.3)
     if linear is not None:
@@ -131,7 +132,7 @@ def fig12_response(
                 ax.set_ylabel(ylabel, fontsize=9)
         axes[-1, j].set_xlabel("Time [s]")
         if label:
-            axes[0, j].set_title(label, fontsize=10)
+            _title(axes[0, j], label, fontsize=10)
     if title:
         suptitle(fig, axes, title)
     return fig
