@@ -25,7 +25,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import trapezoid
 
 from quakedrive.errors import ParameterError
 from quakedrive.records import G_CM_S2, GroundMotion, check_acc
@@ -337,6 +336,8 @@ def si_value(acc, dt: float) -> float:
     ``SI = 1/2.4 * integral_{0.1}^{2.5} Sv(T, h = 0.2) dT``, ``Sv`` the relative velocity
     response spectrum [cm/s]; trapezoid rule on periods 0.1, 0.15, ..., 2.5 s.
     """
+    from scipy.integrate import trapezoid  # here: scipy.integrate costs 0.3 s to import
+
     T = _si_periods()
     sv = sdof_peaks(acc, dt, T, SI_DAMPING)[:, 1]
     return float(trapezoid(sv, T) / (T[-1] - T[0]))
@@ -349,6 +350,8 @@ def si_value_max_horizontal(acc1, acc2, dt: float) -> tuple[float, float]:
     ``acc1 cos(theta) + acc2 sin(theta)``; SI(theta) is evaluated every 5 deg over
     [0, 180) and then every 0.5 deg within 4 deg of the best.  Returns ``(si_cm_s, theta_deg)``.
     """
+    from scipy.integrate import trapezoid
+
     T = _si_periods()
     width = T[-1] - T[0]
     pair = RotatedPair(acc1, acc2, dt, T, SI_DAMPING)  # both responses stepped once per period
