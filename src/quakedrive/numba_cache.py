@@ -3,6 +3,8 @@
 numba keys a cached function on its own source file only; the kernel inlines the functions of
 ``model`` and ``tyre``, so :func:`drop_stale_cache` removes a module's cache when a module it
 inlines is newer.  ``model`` and ``kernel`` call it when they are imported.
+:func:`is_cached` tells a cold cache; :class:`CompileAhead` fills it from a child process
+while this one works on (the paper study's cold run).
 """
 
 from __future__ import annotations
@@ -45,3 +47,83 @@ def drop_stale_cache(module_file: str, depends_on: tuple[str, ...]) -> None:
                 f.unlink(missing_ok=True)
     except OSError:  # read-only or missing: numba then recompiles or uses its own cache
         pass
+
+
+def is_cached(dispatcher) -> bool:
+    """Whether numba's on-disk cache holds a compilation of ``dispatcher`` (an ``@njit(cache=
+    True)`` function) for its current source, in any signature.
+
+    Reads the cache's index the way numba does before it compiles (a missing index, another
+    numba version or a changed source file count as empty).  When that cannot be told (numba's
+    cache internals changed, ``NUMBA_DISABLE_JIT``), the answer is True: callers only do extra
+    work when they know the cache is cold.
+    """
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba's private cache API: any change means "cannot tell"
+        return True
+
+
+class CompileAhead:
+    """A fresh interpreter that runs ``code`` to fill numba's on-disk cache meanwhile (None:
+    nothing is started).
+
+    On a cold cache the kernel's compilation is one serial task of 15-20 s; run in a child
+    process, it takes the second core while this process does the work that does not need
+    the kernel (records, filters, spectra and their own compilation).  :meth:`wait` before
+    the first call of the compiled function: numba then loads it from the cache.  A child that
+    fails or is stopped only costs the compilation in this process, as without it.  Nothing is
+    started with fewer than 2 usable cores.  The child imports the same ``quakedrive`` (its
+    folder first on ``PYTHONPATH``) with this process's environment (``NUMBA_CACHE_DIR``).
+    """
+
+    def __init__(self, code: str | None) -> None:
+        import subprocess
+        import sys
+
+        self.proc = None
+        if code is None:  # nothing to compile: a no-op, so callers need no branch
+            return
+        if hasattr(os, "sched_getaffinity"):
+            cores = len(os.sched_getaffinity(0))
+        else:
+            cores = os.cpu_count() or 1
+        if cores < 2:
+            return
+        src = str(Path(__file__).resolve().parents[1])
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH")) if p)
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-c", code],
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        except OSError:  # cannot start a process: compile here, as without it
+            self.proc = None
+
+    def wait(self, timeout: float = 600.0) -> bool:
+        """Wait for the child (at most ``timeout`` [s], then stop it); True if it succeeded."""
+        if self.proc is None:
+            return False
+        import subprocess
+
+        try:
+            return self.proc.wait(timeout) == 0
+        except subprocess.TimeoutExpired:
+            self.close()
+            return False
+
+    def close(self) -> None:
+        """Stop the child if it still runs (an interrupted study leaves no process behind)."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+    def __enter__(self) -> CompileAhead:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -10,9 +10,11 @@ self-contained ``report.html``, and checks each of the paper's findings
 is reported as not holding.
 
 :func:`run_paper` is a chain of named steps, each a function of this module:
-:func:`load_records` -> :func:`prepare_records` -> :func:`simulate_cases` ->
-:func:`fig12_histories` -> :func:`vehicle_curves` -> :func:`input_spectra` -> claims ->
+:func:`load_records` -> :func:`prepare_records` -> :func:`input_spectra` ->
+:func:`simulate_cases` -> :func:`fig12_histories` -> :func:`vehicle_curves` -> claims ->
 :func:`quakedrive.studies.figures.write_figures` -> :func:`build_summary` -> :func:`write_summary`.
+On a cold numba cache the kernel compiles in a child process meanwhile
+(:func:`kernel_compiled_ahead`) until the first batch.
 """
 
 from __future__ import annotations
@@ -143,7 +145,7 @@ def prepare_records(recs: list[StudyRecord], band, step: Callable[[str], None], 
 def simulate_cases(
     recs: list[StudyRecord], levels, speeds, vehicle, sim_options: dict, step
 ) -> pd.DataFrame:
-    """Step 2: one batch per record, every PGA level x speed; one row per case."""
+    """Step 3: one batch per record, every PGA level x speed; one row per case."""
     from quakedrive import simulation as sim
     from quakedrive.indices import scale_measure
 
@@ -164,7 +166,7 @@ def simulate_cases(
 
 
 def fig12_histories(recs: list[StudyRecord], vehicle, ref_speed: float, sim_options, step) -> dict:
-    """Step 3: Fig. 12 time histories, each record at its Fig. 12 PGA and the reference speed.
+    """Step 4: Fig. 12 time histories, each record at its Fig. 12 PGA and the reference speed.
 
     Returns ``{"info": {record: drift fit and end values}, "hist": {label: arrays},
     "rows": [DataFrame per record]}``.
@@ -207,7 +209,7 @@ def fig12_histories(recs: list[StudyRecord], vehicle, ref_speed: float, sim_opti
 
 
 def vehicle_curves(vehicle, ref_speed: float, harmonic_freqs, step) -> dict:
-    """Step 4: Fig. 4 (vertical transfer function) and Fig. 9 (harmonic response) with the
+    """Step 5: Fig. 4 (vertical transfer function) and Fig. 9 (harmonic response) with the
     linear bicycle model beside it."""
     from quakedrive import analysis
 
@@ -234,7 +236,7 @@ def vehicle_curves(vehicle, ref_speed: float, harmonic_freqs, step) -> dict:
 
 
 def input_spectra(recs: list[StudyRecord]) -> pd.DataFrame:
-    """Step 5: Fig. 11 spectra of the transverse components scaled to :data:`FIG11_PGA`."""
+    """Step 2: Fig. 11 spectra of the transverse components scaled to :data:`FIG11_PGA`."""
     from quakedrive import spectra
 
     per = np.asarray(FIG11_PERIODS)
@@ -253,6 +255,33 @@ def input_spectra(recs: list[StudyRecord]) -> pd.DataFrame:
             )
         )
     return pd.concat(rows, ignore_index=True)
+
+
+#: What the child of :func:`kernel_compiled_ahead` runs: one tiny case through the public
+#: entry point, so that it compiles exactly what the study's own first batch would.
+_KERNEL_WARMUP = """
+import numpy as np
+from quakedrive.motion import RoadMotion
+from quakedrive.simulation import simulate_batch
+a = np.zeros(64)
+a[8] = 1.0
+simulate_batch(RoadMotion(0.01, a, a, a), scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
+"""
+
+
+def kernel_compiled_ahead():
+    """On a cold numba cache, compile the kernel in a child process while the study prepares
+    its records (:class:`quakedrive.numba_cache.CompileAhead`); on a warm cache, nothing.
+
+    The kernel's compilation (15-20 s) is most of a cold run and runs on one core; the
+    records, filters and spectra (with their own compilation, 3-5 s cold) take the other.
+    The compiled functions' signatures do not depend on the vehicle or the record, so the
+    child's tiny case compiles what the study calls; anything else is compiled on first use.
+    """
+    from quakedrive import kernel
+    from quakedrive.numba_cache import CompileAhead, is_cached
+
+    return CompileAhead(_KERNEL_WARMUP if not is_cached(kernel.run_batch) else None)
 
 
 @dataclass
@@ -342,19 +371,22 @@ def run_paper(
     harmonic_freqs = _positive_list("harmonic_freqs", harmonic_freqs)
     out, sim_options = _check_run(duration_scale, out_dir), dict(sim_options or {})
     t_all, ref = time.perf_counter(), speeds[0]
-    recs = load_records(records, seed=seed, duration_scale=duration_scale)
-    n = 3 * len(recs) + len(harmonic_freqs) + 2 + len(INDEX_FIGURES)  # steps reported
-    run = _Run(n, _progress.callback(progress))
-    with run.timed("prepare_s"):
-        prepare_records(recs, band, run.step, deck)
+    with kernel_compiled_ahead() as ahead:
+        recs = load_records(records, seed=seed, duration_scale=duration_scale)
+        n = 3 * len(recs) + len(harmonic_freqs) + 2 + len(INDEX_FIGURES)  # steps reported
+        run = _Run(n, _progress.callback(progress))
+        with run.timed("prepare_s"):
+            prepare_records(recs, band, run.step, deck)
+        with run.timed("fig11_s"):
+            d11 = input_spectra(recs)
+        with run.timed("compile_wait_s"):
+            ahead.wait()
     with run.timed("batches_s"):
         cases = simulate_cases(recs, levels, speeds, vehicle, sim_options, run.step)
     with run.timed("fig12_s"):
         fig12 = fig12_histories(recs, vehicle, ref, sim_options, run.step)
     with run.timed("fig4_fig9_s"):
         veh = vehicle_curves(vehicle, ref, harmonic_freqs, run.step)
-    with run.timed("fig11_s"):
-        d11 = input_spectra(recs)
     ranking = im_ranking(cases, ref)
     claims = _claims(recs, cases, speeds, ranking, veh, fig12, d11)
     with run.timed("figures_s"):
