@@ -15,9 +15,12 @@ times printed are the warm run's own ``timings_s`` (median run).
 
 Usage::
 
-    python benchmarks/bench_paper.py [--repeat 3] [--quick] [--skip-real]
+    python benchmarks/bench_paper.py [--repeat 3] [--quick] [--skip-real] [--baseline-src DIR]
 
-``--quick``: one repeat, ``--duration-scale 0.3`` (shorter synthetic motions; same figures).
+``--quick``: ``--duration-scale 0.3`` (shorter synthetic motions; same figures) and one repeat
+unless ``--repeat`` is given.  ``--baseline-src DIR``: also time the command from another
+source tree (e.g. ``git archive main | tar -x -C /tmp/base``, then ``/tmp/base/src``), warm and
+cold, in the same rounds: the before/after ratio then comes from one side-by-side run.
 """
 
 from __future__ import annotations
@@ -55,18 +58,32 @@ def _command(out: Path, extra: list[str]) -> list[str]:
             "--no-progress", *extra]  # fmt: skip
 
 
-def _cases(tmp: Path, extra: list[str], records_dir: Path | None) -> dict:
-    warm_cache = tmp / "numba-warm"
-    cold_root = tmp / "numba-cold"
+def _warm_and_cold(tmp: Path, extra: list[str], env: dict, tag: str = "") -> dict:
+    """The warm and the cold case of one source tree (``env`` names its PYTHONPATH)."""
+    sub = tag.replace(", ", "-")
+    warm_cache = tmp / f"numba-warm{sub}"
+    cold_root = tmp / f"numba-cold{sub}"
     cold_root.mkdir()
-    env = {"NUMBA_CACHE_DIR": str(warm_cache), "MPLBACKEND": "Agg"}
+    env = {**env, "NUMBA_CACHE_DIR": str(warm_cache), "MPLBACKEND": "Agg"}
     count = iter(range(10**6))
 
     def cold():
         fresh = cold_root / f"run{next(count)}"  # a new empty cache every time: truly cold
-        return run_process(_command(tmp / "cold", extra), {**env, "NUMBA_CACHE_DIR": str(fresh)})()
+        return run_process(
+            _command(tmp / f"cold{sub}", extra), {**env, "NUMBA_CACHE_DIR": str(fresh)}
+        )()
 
-    cases = {"warm": run_process(_command(tmp / "warm", extra), env), "cold": cold}
+    return {
+        f"warm{tag}": run_process(_command(tmp / f"warm{sub}", extra), env),
+        f"cold{tag}": cold,
+    }
+
+
+def _cases(tmp: Path, extra: list[str], records_dir: Path | None, baseline: Path | None) -> dict:
+    cases = _warm_and_cold(tmp, extra, {})
+    env = {"NUMBA_CACHE_DIR": str(tmp / "numba-warm"), "MPLBACKEND": "Agg"}
+    if baseline is not None:
+        cases.update(_warm_and_cold(tmp, extra, {"PYTHONPATH": str(baseline)}, ", baseline"))
     if records_dir is not None:
         manifest = tmp / "records.toml"
         text = (ROOT / "examples" / "records.toml").read_text()
@@ -79,24 +96,25 @@ def _cases(tmp: Path, extra: list[str], records_dir: Path | None) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--quick", action="store_true", help="1 repeat, --duration-scale 0.3")
+    ap.add_argument("--repeat", type=int, default=None, help="rounds (default 3; 1 with --quick)")
+    ap.add_argument("--quick", action="store_true", help="--duration-scale 0.3 (and 1 repeat)")
+    ap.add_argument("--baseline-src", type=Path, default=None, help="another tree's src folder")
     ap.add_argument(
         "--records-dir",
         default=os.environ.get("QUAKEDRIVE_RECORDS", str(ROOT.parent / "shared" / "records")),
     )
     ap.add_argument("--skip-real", action="store_true")
     args = ap.parse_args()
-    repeat = 1 if args.quick else args.repeat
+    repeat = args.repeat if args.repeat is not None else (1 if args.quick else 3)
     extra = ["--duration-scale", "0.3"] if args.quick else []
     rec = Path(args.records_dir)
     records_dir = rec if rec.is_dir() and not args.skip_real else None
     print(machine())
     print(f"command: quakedrive paper --out OUT --json {' '.join(extra)}".rstrip())
     with tempfile.TemporaryDirectory() as tmp:
-        cases = _cases(Path(tmp), extra, records_dir)
-        for name, run in cases.items():  # untimed warm-up: fills the warm cache
-            if name != "cold":
+        cases = _cases(Path(tmp), extra, records_dir, args.baseline_src)
+        for name, run in cases.items():  # untimed warm-up: fills the warm caches
+            if not name.startswith("cold"):
                 run()
         timings, results = interleaved(cases, repeat, warmup=False)
     rows = []
@@ -109,6 +127,10 @@ def main() -> None:
     print(timing_note(repeat, warmup="one untimed run that filled the warm cache"))
     ratio = timings["cold"].median / timings["warm"].median
     print(f"cold / warm (medians, side by side): {ratio:.1f}")
+    for k in ("warm", "cold"):
+        if f"{k}, baseline" in timings:
+            r = timings[f"{k}, baseline"].median / timings[k].median
+            print(f"{k}: baseline / this tree (medians, side by side): {r:.2f}")
     summary = json.loads(results["warm"])
     stages = summary["timings_s"]
     print("\nstages of the last warm run (in-process, its summary.json):")
