@@ -18,7 +18,6 @@ from dataclasses import replace
 from fractions import Fraction
 
 import numpy as np
-from scipy import signal
 
 from quakedrive.errors import ParameterError
 from quakedrive.records import GroundMotion, check_acc
@@ -41,6 +40,15 @@ __all__ = [
     "rotate_record",
     "BandpassWarning",
 ]
+
+
+def _signal():
+    """``scipy.signal``, imported on first use: it pulls in scipy.integrate, stats, optimize and
+    interpolate (0.5 s), which a process that only runs the kernel on prepared motions (the
+    paper study's compile-ahead child, docs/paper.md) never needs."""
+    from scipy import signal
+
+    return signal
 
 
 class BandpassWarning(UserWarning):
@@ -74,7 +82,7 @@ def demean(acc) -> np.ndarray:
 
 def detrend(acc) -> np.ndarray:
     """Remove the least-squares straight line (linear detrend) [cm/s2]."""
-    return signal.detrend(check_acc(acc), type="linear")
+    return _signal().detrend(check_acc(acc), type="linear")
 
 
 def taper(acc, fraction: float = 0.05) -> np.ndarray:
@@ -86,7 +94,7 @@ def taper(acc, fraction: float = 0.05) -> np.ndarray:
     f = float(fraction)
     if not (math.isfinite(f) and 0.0 <= f <= 0.5):
         raise ParameterError("fraction", f"taper fraction per end must be in [0, 0.5], got {f}")
-    return a * signal.windows.tukey(a.size, alpha=2.0 * f)
+    return a * _signal().windows.tukey(a.size, alpha=2.0 * f)
 
 
 def bandpass_design(
@@ -159,8 +167,8 @@ def _design(dt, low_hz, high_hz, order, zero_phase) -> tuple[np.ndarray, dict]:
     f_hi = math.atan(w_hi) * fs / math.pi
     if f_hi >= nyq * 0.999:
         f_hi = nyq * 0.999
-    hp = signal.butter(n, f_lo, btype="highpass", fs=fs, output="sos")
-    lp = signal.butter(n, f_hi, btype="lowpass", fs=fs, output="sos")
+    hp = _signal().butter(n, f_lo, btype="highpass", fs=fs, output="sos")
+    lp = _signal().butter(n, f_hi, btype="lowpass", fs=fs, output="sos")
     sos = np.vstack([hp, lp])
     info = {
         "low_hz": lo,
@@ -213,9 +221,9 @@ def _filter(sos: np.ndarray, a: np.ndarray, zero_phase: bool, info: dict) -> np.
                 n_sec = sos.shape[0]
                 zeros = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
                 padlen = min(3 * (2 * n_sec + 1 - zeros), a.size - 1)
-                out = signal.sosfiltfilt(sos, a, padlen=padlen)
+                out = _signal().sosfiltfilt(sos, a, padlen=padlen)
             else:
-                out = signal.sosfilt(sos, a)
+                out = _signal().sosfilt(sos, a)
     except (np.linalg.LinAlgError, ValueError) as err:
         raise ParameterError(
             "band", f"the {band} band-pass cannot be applied at dt {1 / info['fs_hz']:g} s ({err})"
@@ -253,11 +261,11 @@ def resample(acc, dt: float, new_dt: float) -> tuple[np.ndarray, float]:
         up, down = ratio.numerator, ratio.denominator
         if up == down:
             return a.copy(), d
-        return signal.resample_poly(a, up, down), d * down / up
+        return _signal().resample_poly(a, up, down), d * down / up
     m = int(round(a.size * d / nd))
     if m < 2:
         raise ParameterError("new_dt", f"{nd} s leaves fewer than 2 samples")
-    return signal.resample(a, m), a.size * d / m
+    return _signal().resample(a, m), a.size * d / m
 
 
 def rotate(ns, ew, azimuth_deg: float) -> tuple[np.ndarray, np.ndarray]:
