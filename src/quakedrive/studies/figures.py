@@ -2,6 +2,7 @@
 
 :func:`write_figures` is the last step of :func:`quakedrive.studies.paper.run_paper`; it draws
 with :mod:`quakedrive.plots` and writes ``<stem>.png`` and ``<stem>.csv`` into the output folder.
+Figs. 10 and 11 (the records alone) can be drawn before the simulations (:func:`input_figures`).
 
 Drawing is most of this step (about 0.1-0.9 s a figure, in matplotlib's tick and text code),
 so with ``workers=2`` the figures are split between this process and one forked child (POSIX
@@ -88,6 +89,18 @@ def _draw_and_exit(jobs: list, out: Path) -> None:  # pragma: no cover - runs in
     os._exit(0)  # no atexit handlers, no flushing of the parent's inherited buffers
 
 
+def input_figures(out: Path, *, recs, d11: pd.DataFrame, band, synthetic: bool) -> Outputs:
+    """Figs. 10 and 11 and their CSVs: the figures of the records alone, drawn first.
+
+    They need no simulation, so :func:`quakedrive.studies.paper.run_paper` draws them while
+    the kernel may still be compiling; :func:`write_figures` then adds the others.
+    """
+    o = Outputs(Path(out))
+    _input_figures(o, recs, d11, band, " (synthetic)" if synthetic else "")
+    o.draw()
+    return o
+
+
 def write_figures(
     out: Path,
     *,
@@ -101,6 +114,7 @@ def write_figures(
     synthetic: bool,
     step: Callable[[str], None],
     workers: int = 1,
+    drawn: Outputs | None = None,
 ) -> Outputs:
     """Every figure and its CSV.
 
@@ -124,24 +138,32 @@ def write_figures(
         Called with a description for each index figure, once all are drawn.
     workers : int
         2: draw about half of the figures in a forked child process (see the module).
+    drawn : Outputs, optional
+        Figs. 10 and 11 already drawn (:func:`input_figures`); else they are drawn here.
+
+    Returns
+    -------
+    Outputs
+        Every figure's caption by stem, in the order of the figures' numbers.
     """
     from quakedrive.plots.paper import INDEX_FIGURES
 
-    o = Outputs(Path(out))
+    o = drawn if drawn is not None else input_figures(out, recs=recs, d11=d11, band=band,
+                                                      synthetic=synthetic)  # fmt: skip
     label = " (synthetic)" if synthetic else ""
-    _vehicle_and_input_figures(o, recs, veh, d11, band, float(speeds[0]), label)
+    _vehicle_figures(o, veh, float(speeds[0]))
     _response_figures(o, cases, fig12, speeds, label)
     o.draw(workers)
+    o.figures = dict(sorted(o.figures.items()))  # fig04, fig09, fig10, ...: stems sort as numbers
     for stem in INDEX_FIGURES:
         step(f"figure {stem}")
     return o
 
 
-def _vehicle_and_input_figures(o: Outputs, recs, veh: dict, d11, band, ref_speed, label) -> None:
-    """Figs. 4, 9 (the vehicle alone), 10 and 11 (the inputs)."""
-    from quakedrive.plots import paper as plots
+def _vehicle_figures(o: Outputs, veh: dict, ref_speed: float) -> None:
+    """Figs. 4 and 9: the vehicle alone."""
     from quakedrive.plots import vehicle as vplots
-    from quakedrive.studies.paper import FIG11_PGA, HARMONIC_AMPLITUDE
+    from quakedrive.studies.paper import HARMONIC_AMPLITUDE
 
     table, save = o.table, o.save
     f4, mag, fpk = veh["f4"], veh["mag"], veh["fpk"]
@@ -164,6 +186,14 @@ def _vehicle_and_input_figures(o: Outputs, recs, veh: dict, d11, band, ref_speed
         f"under harmonic transverse ground acceleration ({HARMONIC_AMPLITUDE:g} cm/s2, "
         f"{ref_speed:g} km/h); grey: linear bicycle model, low-frequency limit {closed:.3f}.",
     )
+
+
+def _input_figures(o: Outputs, recs, d11, band, label) -> None:
+    """Figs. 10 and 11: the inputs."""
+    from quakedrive.plots import paper as plots
+    from quakedrive.studies.paper import FIG11_PGA
+
+    table, save = o.table, o.save
     rows10 = [
         pd.DataFrame(
             {

@@ -11,7 +11,8 @@ is reported as not holding.
 
 :func:`run_paper` is a chain of named steps, each a function of this module:
 :func:`load_records` -> :func:`prepare_records` -> :func:`input_spectra` ->
-:func:`simulate_cases` -> :func:`fig12_histories` -> :func:`vehicle_curves` -> claims ->
+:func:`quakedrive.studies.figures.input_figures` -> :func:`simulate_cases` ->
+:func:`fig12_histories` -> :func:`vehicle_curves` -> claims ->
 :func:`quakedrive.studies.figures.write_figures` -> :func:`build_summary` -> :func:`write_summary`.
 On a cold numba cache the kernel compiles in a child process meanwhile
 (:func:`kernel_compiled_ahead`) until the first batch.
@@ -363,15 +364,15 @@ def run_paper(
     dict
         The summary (also written to ``out_dir/summary.json``).
     """
-    from quakedrive.plots.paper import INDEX_FIGURES
-    from quakedrive.studies.figures import write_figures
-
     levels = _positive_list("pga_levels", pga_levels)
     speeds = _positive_list("speeds", speeds)
     harmonic_freqs = _positive_list("harmonic_freqs", harmonic_freqs)
     out, sim_options = _check_run(duration_scale, out_dir), dict(sim_options or {})
     t_all, ref = time.perf_counter(), speeds[0]
-    with kernel_compiled_ahead() as ahead:
+    with kernel_compiled_ahead() as ahead:  # first: a cold kernel is the longest task
+        from quakedrive.plots.paper import INDEX_FIGURES  # matplotlib
+        from quakedrive.studies.figures import input_figures, write_figures
+
         recs = load_records(records, seed=seed, duration_scale=duration_scale)
         n = 3 * len(recs) + len(harmonic_freqs) + 2 + len(INDEX_FIGURES)  # steps reported
         run = _Run(n, _progress.callback(progress))
@@ -379,6 +380,9 @@ def run_paper(
             prepare_records(recs, band, run.step, deck)
         with run.timed("fig11_s"):
             d11 = input_spectra(recs)
+        synthetic = all(r.synthetic for r in recs)
+        with run.timed("input_figures_s"):  # while a cold kernel may still be compiling
+            drawn = input_figures(out, recs=recs, d11=d11, band=band, synthetic=synthetic)
         with run.timed("compile_wait_s"):
             ahead.wait()
     with run.timed("batches_s"):
@@ -392,7 +396,7 @@ def run_paper(
     with run.timed("figures_s"):
         figs = write_figures(
             out, recs=recs, cases=cases, veh=veh, fig12=fig12, d11=d11, band=band,
-            speeds=speeds, synthetic=all(r.synthetic for r in recs), step=run.step,
+            speeds=speeds, synthetic=synthetic, step=run.step, drawn=drawn,
         )  # fmt: skip
     run.step("done")
     run.timings["total_s"] = time.perf_counter() - t_all
