@@ -128,10 +128,14 @@ def test_study_compiles_ahead_only_on_a_cold_cache(monkeypatch):
 
 def test_warmup_code_runs_today_simulate_batch():
     """The child's code is valid against today's simulate_batch (a stale copy would only
-    fail in the child, silently, and leave the compilation to the study)."""
+    fail in the child, silently, and leave the compilation to the study), and it loads no
+    scipy.signal/integrate: the child's imports are on a cold run's critical path."""
     from quakedrive.studies.paper import _KERNEL_WARMUP
 
-    _python(_KERNEL_WARMUP)
+    probe = "\nimport json, sys\nprint(json.dumps([m for m in ('scipy.signal', 'scipy.integrate')"
+    probe += " if m in sys.modules]))\n"
+    out = _python(_KERNEL_WARMUP + probe)
+    assert json.loads(out.strip().splitlines()[-1]) == []
 
 
 def test_cli_sets_and_restores_gc_thresholds(monkeypatch):
