@@ -1,0 +1,104 @@
+"""Branch-free arctangent, sine and cosine that LLVM can vectorise (numba has no SVML here).
+
+``math.atan``/``math.sin``/``math.cos`` compile to calls into libm, and a loop with a call in
+it is never vectorised.  These replacements use only +, -, *, /, floor and selects
+(``a if c else b`` on floats compiles to a select), so that a ``for lane in range(W)`` loop
+around them becomes packed (ymm/zmm) code.  The algorithms and coefficients are Cephes'
+(S. L. Moshier, *Methods and Programs for Mathematical Functions*, 1989; the Cephes library
+``atan.c``, ``sin.c``), with every branch turned into a select:
+
+- :func:`atan`: the argument's magnitude is reduced to [0, 0.66] by atan x = pi/2 + atan(-1/x)
+  (x > tan(3 pi/8)) or pi/4 + atan((x - 1)/(x + 1)) (0.66 < x <= tan(3 pi/8)), then the
+  (4, 5) rational of Cephes in x^2; the pi/2, pi/4 constants carry their low part MOREBITS.
+- :func:`sin_cos`: Cody-Waite reduction x = n pi/2 + r (n = round(2x/pi), pi/2 split in three
+  parts of which the first two multiply n exactly for |n| < 2^26), |r| <= pi/4, the two
+  degree-6 polynomials of Cephes in r^2 for sin r and cos r, and the quadrant n mod 4
+  selects and signs them.
+
+Measured maximum errors against libm (``tests/test_vecmath.py`` asserts them, on dense grids
+of about 2.7 x 10^6 points plus the edges of every reduction interval): atan 1 ulp (max
+relative error 2.2e-16, |x| from 1e-300 to 1e300); sin 2 ulp and cos 1 ulp where |f| >= 1e-3
+for |x| <= 10 (the arguments of the model: C arctan(phi) < pi, steer and yaw angles), sin and
+cos 2.3e-16 absolute for |x| <= 1e5 (the reduction loses about |x| 2^-80 beyond).  Infinite
+atan arguments give +-pi/2; NaN stays NaN; sin/cos of +-inf are NaN as libm's.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+# -- atan (Cephes atan.c) ------------------------------------------------------------------
+_T3P8 = 2.41421356237309504880  # tan(3 pi/8)
+_MOREBITS = 6.123233995736765886130e-17  # pi/2 - fl(pi/2)
+_P0 = -8.750608600031904122785e-1
+_P1 = -1.615753718733365076637e1
+_P2 = -7.500855792314704667340e1
+_P3 = -1.228866684490136173410e2
+_P4 = -6.485021904942025371773e1
+_Q0 = 2.485846490142306297962e1
+_Q1 = 1.650270098316988542046e2
+_Q2 = 4.328810604912902668951e2
+_Q3 = 4.853903996359136964868e2
+_Q4 = 1.945506571482613964425e2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def atan(x: float) -> float:
+    """arctan x [rad], branch-free (module docstring; max error 1 ulp, measured 0.86 ulp)."""
+    a = abs(x)
+    big = a > _T3P8
+    mid = a > 0.66
+    # the reduced argument and the offset; the unselected quotients may be inf/nan, unused
+    t = -1.0 / a if big else ((a - 1.0) / (a + 1.0) if mid else a)
+    y0 = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
+    lo = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
+    z = t * t
+    num = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
+    den = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
+    r = y0 + (t * (z * num / den) + t + lo)
+    return -r if x < 0.0 else r
+
+
+# -- sin, cos (Cephes sin.c, reduction by pi/2) --------------------------------------------
+_TWO_OVER_PI = 0.63661977236758134308
+_DP1 = 1.57079625129699707031  # pi/2 in three parts (Cephes DP1..DP3 times 2, exact)
+_DP2 = 7.54978941586159635336e-8
+_DP3 = 5.39030285815811905290e-15
+_S0 = 1.58962301576546568060e-10
+_S1 = -2.50507477628578072866e-8
+_S2 = 2.75573136213857245213e-6
+_S3 = -1.98412698295895385996e-4
+_S4 = 8.33333333332211858878e-3
+_S5 = -1.66666666666666307295e-1
+_C0 = -1.13585365213876817300e-11
+_C1 = 2.08757008419747316778e-9
+_C2 = -2.75573141792967388112e-7
+_C3 = 2.48015872888517045348e-5
+_C4 = -1.38888888888730564116e-3
+_C5 = 4.16666666666665929218e-2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def sin_cos(x: float):
+    """(sin x, cos x), branch-free (module docstring; <= 2 ulp, <= 3e-16 absolute)."""
+    n = math.floor(x * _TWO_OVER_PI + 0.5)
+    r = ((x - n * _DP1) - n * _DP2) - n * _DP3
+    z = r * r
+    s = r + r * z * (((((_S0 * z + _S1) * z + _S2) * z + _S3) * z + _S4) * z + _S5)
+    c = 1.0 - 0.5 * z + z * z * (((((_C0 * z + _C1) * z + _C2) * z + _C3) * z + _C4) * z + _C5)
+    q = n - 4.0 * math.floor(0.25 * n)  # n mod 4 in {0, 1, 2, 3}
+    odd = (q == 1.0) | (q == 3.0)
+    sv = c if odd else s
+    cv = s if odd else c
+    sv = -sv if q >= 2.0 else sv
+    cv = -cv if (q == 1.0) | (q == 2.0) else cv
+    nan0 = x - x  # 0.0, or NaN for an infinite x (libm: sin(inf) = NaN)
+    return sv + nan0, cv + nan0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def sin(x: float) -> float:
+    """sin x, branch-free (:func:`sin_cos`)."""
+    return sin_cos(x)[0]

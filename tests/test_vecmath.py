@@ -1,0 +1,123 @@
+"""The branch-free atan, sin, cos of quakedrive.vecmath against libm (numpy's), on dense grids
+and at the edges of every reduction interval, to the maximum errors stated in its docstring;
+and that a loop over them is vectorised (packed double instructions in its assembly)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from quakedrive import vecmath as V
+
+
+@njit(cache=True, error_model="numpy")
+def _atan_all(x, out):
+    for i in range(x.size):
+        out[i] = V.atan(x[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _sincos_all(x, s, c):
+    for i in range(x.size):
+        s[i], c[i] = V.sin_cos(x[i])
+
+
+def _ulps(got, ref):
+    return np.max(np.abs(got - ref) / np.spacing(np.abs(ref)))
+
+
+def _edges(points, eps=(-1e-12, -1e-15, 0.0, 1e-15, 1e-12)):
+    return (np.asarray(points)[:, None] * (1.0 + np.asarray(eps))[None, :]).ravel()
+
+
+def test_atan_within_one_ulp():
+    x = np.concatenate(
+        [
+            np.linspace(-10.0, 10.0, 1_000_001),
+            np.geomspace(1e-300, 1e300, 400_001),
+            -np.geomspace(1e-10, 1e6, 100_001),
+            _edges([0.66, 2.414213562373095, 1.0, 1e-8]),
+        ]
+    )
+    out = np.empty_like(x)
+    _atan_all(x, out)
+    ref = np.arctan(x)
+    assert _ulps(out[x != 0], ref[x != 0]) <= 1.0
+    assert np.max(np.abs(out - ref) / np.maximum(np.abs(ref), 1e-300)) <= 2.3e-16
+
+
+def test_atan_special_values():
+    assert V.atan(0.0) == 0.0
+    assert V.atan(math.inf) == math.pi / 2 and V.atan(-math.inf) == -math.pi / 2
+    assert math.isnan(V.atan(math.nan))
+    assert V.atan(1e-300) == 1e-300  # tiny: x itself, as libm
+
+
+def test_sin_cos_errors():
+    x = np.concatenate(
+        [
+            np.linspace(-10.0, 10.0, 1_000_001),
+            np.geomspace(1e-300, 1.0, 100_001),
+            _edges(np.arange(-64, 65) * (np.pi / 4)),
+        ]
+    )
+    s = np.empty_like(x)
+    c = np.empty_like(x)
+    _sincos_all(x, s, c)
+    rs, rc = np.sin(x), np.cos(x)
+    big_s, big_c = np.abs(rs) >= 1e-3, np.abs(rc) >= 1e-3
+    assert _ulps(s[big_s], rs[big_s]) <= 2.0
+    assert _ulps(c[big_c], rc[big_c]) <= 1.0
+    assert np.max(np.abs(s - rs)) <= 2.3e-16 and np.max(np.abs(c - rc)) <= 2.3e-16
+    tiny = x[(x > 0) & (x < 1e-9)]
+    s_t = np.empty_like(tiny)
+    c_t = np.empty_like(tiny)
+    _sincos_all(tiny, s_t, c_t)
+    assert np.array_equal(s_t, tiny) and np.all(c_t == 1.0)
+
+
+def test_sin_cos_large_arguments_absolute():
+    x = np.linspace(-1e5, 1e5, 1_000_001)
+    s = np.empty_like(x)
+    c = np.empty_like(x)
+    _sincos_all(x, s, c)
+    assert np.max(np.abs(s - np.sin(x))) <= 2.3e-16
+    assert np.max(np.abs(c - np.cos(x))) <= 2.3e-16
+
+
+def test_sin_cos_special_values():
+    for v in (math.inf, -math.inf, math.nan):
+        assert all(math.isnan(f) for f in V.sin_cos(v))
+    assert V.sin_cos(0.0) == (0.0, 1.0)
+
+
+def _packed_fraction(asm: str) -> tuple[int, int]:
+    """(packed, scalar) double-precision arithmetic instructions in an assembly listing."""
+    ops = ("vfmadd", "vfmsub", "vfnmadd", "vmul", "vadd", "vsub", "vdiv")
+    packed = scalar = 0
+    for line in asm.splitlines():
+        w = line.split()
+        if not w or not w[0].startswith(ops):
+            continue
+        if w[0].endswith("pd"):
+            packed += 1
+        elif w[0].endswith("sd"):
+            scalar += 1
+    return packed, scalar
+
+
+def test_loops_over_them_vectorise():
+    """The point of the module: a loop over atan and sin_cos compiles to packed code (not
+    cached: numba inspects only what it compiled in this process)."""
+    x = np.linspace(-3.0, 3.0, 64)
+    out = np.empty_like(x)
+    fa = njit(error_model="numpy")(_atan_all.py_func)
+    fs = njit(error_model="numpy")(_sincos_all.py_func)
+    fa(x, out)
+    fs(x, out, out.copy())
+    for fn in (fa, fs):
+        asm = next(iter(fn.inspect_asm().values()))
+        packed, scalar = _packed_fraction(asm)
+        assert packed >= 20, (fn, packed, scalar)  # the vector body (the scalar is its tail)
