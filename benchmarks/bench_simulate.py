@@ -3,7 +3,10 @@
 Baseline: :func:`quakedrive.reference.simulate_reference` (scipy ``solve_ivp`` RK45,
 rtol 1e-6, pure-Python right-hand side with the same algebraic loops), one case.
 Contender: :func:`quakedrive.simulation.simulate_batch` with 1, 256 and 2,000 cases
-(scale, speed) on the same record, on ONE core (``numba.set_num_threads(1)``), then on all.
+(scale, speed) on the same record, on ONE core (``numba.set_num_threads(1)``), then on all;
+open-loop summaries run on the lane kernel (:mod:`quakedrive.lanes`), and the 256- and
+2,000-case batches run once more on the scalar kernel (``simulation.USE_LANES = False``) in
+the same rounds, with the largest relative difference of the two kernels' summaries.
 
 The baseline and the one-core rows take turns in every round (:mod:`_bench`: interleaved,
 min and median of ``--repeat``), timed as CPU time of this process (``time.process_time``) so
@@ -38,6 +41,7 @@ import numba
 import numpy as np
 
 import quakedrive as qd
+import quakedrive.simulation as S
 from quakedrive.simulation import RoadMotion, prepare, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -71,9 +75,28 @@ def truncate(m: RoadMotion, seconds: float) -> RoadMotion:
     return RoadMotion(m.dt, m.x[:n], m.y[:n], m.z[:n], m.azimuth_deg, m.scale, m.name)
 
 
-def batch(m: RoadMotion, ncase: int):
-    """A batch of ``ncase`` cases (scales 0.1-1, 100 km/h) on ``m``."""
-    return simulate_batch(m, scales=np.linspace(0.1, 1.0, ncase), speeds_kmh=[100.0])
+def batch(m: RoadMotion, ncase: int, lanes: bool = True):
+    """A batch of ``ncase`` cases (scales 0.1-1, 100 km/h) on ``m``, on the lane kernel
+    (``lanes``, the default of simulate_batch for open-loop summaries) or the scalar one."""
+    S.USE_LANES = lanes
+    try:
+        return simulate_batch(m, scales=np.linspace(0.1, 1.0, ncase), speeds_kmh=[100.0])
+    finally:
+        S.USE_LANES = True
+
+
+def agreement(a, b) -> float:
+    """Largest relative difference between two batches' float summary columns."""
+    worst = 0.0
+    for col in a.columns:
+        x = a[col].to_numpy()
+        if x.dtype.kind != "f" or col in ("mean_loop_iterations",):
+            continue
+        y = b[col].to_numpy()
+        ok = np.isfinite(x) & (x != 0)
+        if ok.any():
+            worst = max(worst, float(np.max(np.abs(x[ok] - y[ok]) / np.abs(x[ok]))))
+    return worst
 
 
 def step_info(df) -> dict:
@@ -127,6 +150,7 @@ def main() -> None:
     if args.quick:
         motion = truncate(motion, 30.0)
     counts = (1, 16, 256) if args.quick else (1, 256, 2000)
+    big_counts = (256,) if args.quick else (256, 2000)
     mem_cases = 1000 if args.quick else 10_000
     nthreads = numba.config.NUMBA_NUM_THREADS
     print(machine())
@@ -135,6 +159,7 @@ def main() -> None:
 
     # warm-up (compilation / cache load) outside the timings
     simulate_batch(truncate(motion, 2.0), scales=[1.0, 0.5])
+    batch(truncate(motion, 2.0), 2, lanes=False)
 
     numba.set_num_threads(1)
     cases: dict = {}
@@ -147,6 +172,8 @@ def main() -> None:
             cases["baseline"] = lambda: simulate_reference(motion, speed_kmh=100.0)
     for nc in counts:
         cases[nc] = lambda nc=nc: batch(motion, nc)
+    for nc in big_counts:  # the scalar kernel side by side with the lane kernel
+        cases[f"{nc} scalar"] = lambda nc=nc: batch(motion, nc, lanes=False)
     cpu, res = interleaved(cases, args.repeat, warmup=False, clock=time.process_time)
     base = cpu.get("baseline")
     if base is not None:
@@ -176,12 +203,14 @@ def main() -> None:
     if base is not None:
         rows.append(("- (baseline)", 1, str(base), f"{base.median * 1e3:.0f}", "1",
                      f"{base.median / steps * 1e9:.0f}", "-"))  # fmt: skip
-    for nc in counts:
-        t = cpu[nc]
+    for key in list(counts) + [f"{nc} scalar" for nc in big_counts]:
+        t = cpu[key]
+        nc = key if isinstance(key, int) else int(key.split()[0])
+        kern = "scalar" if isinstance(key, str) else "lanes"
         per = t.median / nc
         ratio = f"{base.median / per:.0f}x" if base is not None else "n/a"
-        rows.append(("1", nc, str(t), f"{per * 1e3:.3f}", ratio, f"{per / steps * 1e9:.0f}",
-                     f"{limit_ns:.0f}"))  # fmt: skip
+        rows.append(("1", f"{nc} ({kern})", str(t), f"{per * 1e3:.3f}", ratio,
+                     f"{per / steps * 1e9:.0f}", f"{limit_ns:.0f}"))  # fmt: skip
     if par is not None:
         t = par[nthreads]
         per = t.median / counts[-1]
@@ -198,6 +227,12 @@ def main() -> None:
             f"{speedup(par[1], par[nthreads], nthreads)}"
         )
     print(f"mean loop iterations per evaluation: {iters:.2f}; RK4 sub-steps per case: {steps:.0f}")
+    for nc in big_counts:
+        lane_t, scal_t = cpu[nc].median, cpu[f"{nc} scalar"].median
+        agree = agreement(res[f"{nc} scalar"], res[nc])
+        print(f"{nc} cases: lane kernel {scal_t / lane_t:.2f}x faster than the scalar kernel "
+              f"(CPU medians, side by side); largest relative difference of the summaries "
+              f"{agree:.1e}")  # fmt: skip
     print(f"libm transcendental: {tns:.1f} ns; clock {clock_hz / 1e9:.2f} GHz")
 
     # memory of a big summary-mode batch on a 60 s record

@@ -21,8 +21,8 @@ ARCH = ROOT / "docs" / "ARCHITECTURE.md"
 CODE = re.compile(r"`([^`]+)`")
 
 MAX_MODULE_LINES = 630  # "about 600"
-#: modules allowed to be longer: the compiled kernel's model (numba) and the test oracle
-LONG_MODULES = {"model.py", "kernel.py", "reference.py"}
+#: modules allowed to be longer: the compiled kernels and their model (numba), the test oracle
+LONG_MODULES = {"model.py", "kernel.py", "lanes.py", "reference.py"}
 MAX_FUNCTION_LINES = 80
 #: functions still longer than the limit, with who owns them (issue 9 left them to their
 #: owners: the readers of io/ and the test oracle); a new entry needs a reason here

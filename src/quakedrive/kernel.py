@@ -1,5 +1,9 @@
 """THE compiled integrator: RK4 over many cases of one record (internal).
 
+The open loop runs on its lane form, :mod:`quakedrive.lanes` (cases in SIMD lanes, the same
+model functions and step control); this scalar kernel runs drivers, braking and a fixed slip
+ratio.
+
 One call integrates every case (a (scale, speed) pair on one record) in a ``prange`` loop.  Each
 sample interval dt of the record is split into RK4 sub-steps: ``nsub`` (from the user's step
 and the vertical modes, chosen by the caller) or more when the lateral/yaw modes of the state at
@@ -109,7 +113,8 @@ from quakedrive.model import (
 from quakedrive.numba_cache import drop_stale_cache
 
 drop_stale_cache(
-    __file__, ("model.py", "tyre.py", "driver/law.py", "driver/pack.py", "driver/braking.py")
+    __file__,
+    ("model.py", "tyre.py", "vecmath.py", "driver/law.py", "driver/pack.py", "driver/braking.py"),
 )
 
 # -- summary slots ------------------------------------------------------------------------
@@ -379,9 +384,18 @@ def substeps(y, aux, nsub, dt, p) -> int:
     sub-steps would not do.  At highway speed the bound is far below the limit and this
     returns ``nsub`` itself, so the step is dt / ceil(dt / dt_sim) as without the control.
     """
-    wmax = max(max(aux[A_W], aux[A_W + 1]), max(aux[A_W + 2], aux[A_W + 3]))
+    return substeps_of(
+        y[S_U], y[S_V], y[S_R], aux[A_W], aux[A_W + 1], aux[A_W + 2], aux[A_W + 3], nsub, dt, p
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def substeps_of(u, v, r, w11, w12, w21, w22, nsub, dt, p) -> int:
+    """:func:`substeps` from the values (u, v, r of the state, the four loads of the last
+    evaluation): the one implementation, for the scalar and the lane kernel."""
+    wmax = max(max(w11, w12), max(w21, w22))
     wmax = max(wmax, p[P_W0F])
-    lam = lateral_stiffness_bound(y[S_U], y[S_V], y[S_R], wmax, p)
+    lam = lateral_stiffness_bound(u, v, r, wmax, p)
     lim = STEP_SAFETY * RK4_REAL_STABILITY
     if lam * (dt / nsub) <= lim:
         return nsub

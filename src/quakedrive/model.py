@@ -39,6 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
+from quakedrive import vecmath
 from quakedrive.numba_cache import drop_stale_cache
 from quakedrive.tyre import (
     LOAD_UNITS,
@@ -49,7 +50,7 @@ from quakedrive.tyre import (
     peak_phase,
 )
 
-drop_stale_cache(__file__, ("tyre.py",))
+drop_stale_cache(__file__, ("tyre.py", "vecmath.py"))
 
 # -- state --------------------------------------------------------------------------------
 S_U, S_V, S_R, S_PSI, S_X, S_Y, S_Z1, S_Z1D, S_Z2, S_Z2D, S_PHI, S_PHID = range(12)
@@ -253,15 +254,17 @@ def cg_height(h0: float, zeta2: float) -> float:
 
 
 @njit(cache=True, error_model="numpy")
-def body_slip(u: float, v: float, u_reg: float = 0.0):
+def body_slip(u: float, v: float, u_reg: float = 0.0, lanes=False):
     """Body slip angle beta = arctan(v/|u|) [rad] and speed V = sqrt(u2 + v2) [m/s], Eq. (19).
 
     Low-speed regularisation (docs/model.md): |u| is replaced by max(|u|, ``u_reg``) [m/s] in
     both, so that the car at standstill (u = v = 0) has beta = 0, V = u_reg.  With |u| >=
-    ``u_reg`` (always when ``u_reg`` = 0) the results are bit for bit Eq. (19).
+    ``u_reg`` (always when ``u_reg`` = 0) the results are bit for bit Eq. (19).  ``lanes``:
+    the branch-free arctangent of :mod:`quakedrive.vecmath` (the lane kernel), not libm's.
     """
     ub = max(abs(u), u_reg)
-    return math.atan(v / ub), math.sqrt(ub * ub + v * v)
+    b = vecmath.atan(v / ub) if lanes else math.atan(v / ub)
+    return b, math.sqrt(ub * ub + v * v)
 
 
 @njit(cache=True, error_model="numpy")
@@ -439,7 +442,7 @@ def pitch_angle(a_lt: float, m2: float, h: float, k2: float, lf: float, lr: floa
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
+def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, with_slip=True):
     """One tyre with the slopes for the Newton step of :func:`solve_loop`.
 
     Returns ``(Fy [N], Fx [N], SAT [N m], dSAT/dbeta [N m/rad], D [N], saturated,
@@ -456,6 +459,11 @@ def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
     - dY/dW = (D'/D) Y + Y' beta (B'/B) (the load enters D (9c) and B = BCD/(C D) (9a, 9d)),
       D'/D = (2 a1 W + a2)/((a1 W + a2) W), BCD'/BCD = (1 - q^2)/((1 + q^2) W), q = W/a4;
     - dFx/dW likewise from Eq. (10) (nonzero only with a slip ratio); dSAT/dW = t dY/dW.
+
+    ``with_slip`` = False is the lane kernel's form: the longitudinal force of a fixed slip
+    ratio left out (Fx = 0, as with ``P_SLIP`` = 0; the lane kernel runs only without one) and
+    the arctangent and sine of :mod:`quakedrive.vecmath` instead of libm's (<= 2 ulp apart), so
+    that no libm call (exp, atan, sin) is left in its vector loop.
     """
     if w_n <= 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -469,13 +477,17 @@ def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
     b = p[P_A3] * (2.0 * q) * p[P_INV_CLAT] / (qq * d)
     e = p[P_ELAT]
     bb = b * beta
-    phi = bb if e == 0.0 else bb - e * (bb - math.atan(bb))
-    sn = math.sin(c * math.atan(phi))
+    if with_slip:  # libm (the scalar kernel)
+        phi = bb if e == 0.0 else bb - e * (bb - math.atan(bb))
+        sn = math.sin(c * math.atan(phi))
+    else:  # branch-free, vectorisable (the lane kernel)
+        phi = bb if e == 0.0 else bb - e * (bb - vecmath.atan(bb))
+        sn = vecmath.sin(c * vecmath.atan(phi))
     y = d * k * sn  # Y(beta) [N], Eq. (8a)
     beyond = abs(phi) > p[P_PEAK_PHASE_LAT]
     sat = 1.0 if beyond else 0.0  # beyond the force peak
     fx = 0.0
-    s = p[P_SLIP]
+    s = p[P_SLIP] if with_slip else 0.0
     if s != 0.0:
         bx, cx, dx, _ = longitudinal_coefficients(
             w, p[P_B1], p[P_B2], p[P_B3], p[P_B4], p[P_B5], p[P_CLONG]
@@ -665,26 +677,8 @@ def solve_loop(
     wheels turn by it plus the compliance twist; fixed during the iteration, so the Jacobian is
     unchanged.  0.0 (open loop) gives Eq. (17) exactly (0.0 + x == x).
     """
-    m2 = p[P_M2]
-    lf = p[P_LF]
-    lr = p[P_LR]
-    d = p[P_D]
-    kst = p[P_KST]
-    tol = p[P_TOL]
+    g11, g12, g21, g22, w0f, w0r, pl, pt = loop_setup(beta, vv, r, h, dw, p)
     maxit = int(p[P_MAXIT])
-    relative = p[P_RELATIVE] != 0.0
-    w0f = p[P_W0F] - dw
-    w0r = p[P_W0R] - dw
-    # dW/da_LT = pl (-1, -1, +1, +1), dW/da_TR = pt (-1, +1, -1, +1), Eqs. (13), (14)
-    pl = 0.5 * m2 * h / (lf + lr)
-    roll = p[P_ROLL_DYN] != 0.0
-    hrc = p[P_HRC]
-    if roll:  # only the roll-centre (geometric) part depends on a_TR
-        pt = 0.5 * m2 * hrc / d
-    else:
-        pt = 0.5 * m2 * h / d
-    # the slip angles (18) without the steer angle: fixed during the iteration
-    g11, g12, g21, g22 = wheel_slip_angles(beta, vv, r, lf, lr, d, 0.0, p[P_U_REG])
     delta = delta0
     alt = alt0
     atr = atr0
@@ -699,105 +693,17 @@ def solve_loop(
     # -J^-1 (fixed point: identity)
     i11 = i22 = i33 = 1.0
     i12 = i13 = i21 = i23 = i31 = i32 = 0.0
-    braking = a_dem != 0.0
-    f_dem = -m2 * a_dem  # total longitudinal force demanded [N] (D11)
     short = 0.0
     while it < maxit:
         it += 1
-        if relative:  # Eq. (13) as printed: u' - r v = a_LT - gxl, v' + r u = a_TR - gyl
-            wtr, wtp = load_transfer(atr - gyl, alt - gxl, m2, h, d, lf, lr)
-        else:
-            wtr, wtp = load_transfer(atr, alt, m2, h, d, lf, lr)
-        if roll:  # dynamic roll: roll-centre part + roll moment (relative excluded, vehicle.py)
-            wtr = m2 * atr * hrc / d + wsus
-        w11, w12, w21, w22 = tyre_loads(w0f, w0r, wtp, wtr)  # (14), (15)
-        first = it == 1
-        fy11, fx11, t11, q11, d11, s11, y11, yw11, xw11, tw11 = tyre_eval_full(
-            g11 - delta, w11, p, first
-        )
-        fy12, fx12, t12, q12, d12, s12, y12, yw12, xw12, tw12 = tyre_eval_full(
-            g12 - delta, w12, p, first
-        )
-        fy21, fx21, _, _, d21, s21, _, yw21, xw21, _ = tyre_eval_full(g21, w21, p, first)
-        fy22, fx22, _, _, d22, s22, _, yw22, xw22, _ = tyre_eval_full(g22, w22, p, first)
-        if braking:  # the demand's shares replace the fixed slip ratio (D11), ellipse (D13)
-            wsum = max(w11, 0.0) + max(w12, 0.0) + max(w21, 0.0) + max(w22, 0.0)
-            fx11, e11, xw11, sh11 = brake_wheel(f_dem, w11, wsum, p)
-            fx12, e12, xw12, sh12 = brake_wheel(f_dem, w12, wsum, p)
-            fx21, e21, xw21, sh21 = brake_wheel(f_dem, w21, wsum, p)
-            fx22, e22, xw22, sh22 = brake_wheel(f_dem, w22, wsum, p)
-            short = max(max(sh11, sh12), max(sh21, sh22))
-            fy11 *= e11
-            fy12 *= e12
-            fy21 *= e21
-            fy22 *= e22
-            t11 *= e11  # SAT = t Y with the reduced Y
-            t12 *= e12
-            if first:  # the slopes at fixed ellipse factors (the chord Jacobian may be rough)
-                q11 *= e11
-                q12 *= e12
-                y11 *= e11
-                y12 *= e12
-                yw11 *= e11
-                yw12 *= e12
-                yw21 *= e21
-                yw22 *= e22
-                tw11 *= e11
-                tw12 *= e12
-        sd, cd = sin_cos(delta)
-        fpx11 = fx11 * cd - fy11 * sd  # body-axis forces, Eq. (11)
-        fpy11 = fx11 * sd + fy11 * cd
-        fpx12 = fx12 * cd - fy12 * sd
-        fpy12 = fx12 * sd + fy12 * cd
-        if first:  # chord Newton: the Jacobian of the first iterate is kept
-            den = 1.0 + (q11 + q12) / kst
-            # -J: row delta
-            j11 = den
-            j12 = -pl * (-tw11 - tw12) / kst
-            j13 = -pt * (-tw11 + tw12) / kst
-            # d F'/d W per wheel (Fy = -Y): front F'x: Fx' cos + Y' sin, F'y: Fx' sin - Y' cos
-            ax11 = xw11 * cd + yw11 * sd
-            ax12 = xw12 * cd + yw12 * sd
-            ay11 = xw11 * sd - yw11 * cd
-            ay12 = xw12 * sd - yw12 * cd
-            # rows a_LT, a_TR; d F'/d delta = (-F'y - Y' sin d, F'x + Y' cos d) per front wheel
-            j21 = ((fpy11 + fpy12) + (y11 + y12) * sd) / m2
-            j22 = 1.0 - pl * (-ax11 - ax12 + xw21 + xw22) / m2
-            j23 = -pt * (-ax11 + ax12 - xw21 + xw22) / m2
-            j31 = (-(fpx11 + fpx12) - (y11 + y12) * cd) / m2
-            j32 = -pl * (-ay11 - ay12 - yw21 - yw22) / m2
-            j33 = 1.0 - pt * (-ay11 + ay12 + yw21 - yw22) / m2
-            c11 = j22 * j33 - j23 * j32
-            c12 = j13 * j32 - j12 * j33
-            c13 = j12 * j23 - j13 * j22
-            det = j11 * c11 + j21 * c12 + j31 * c13
-            if den > 0.5 and det > 0.25:
-                inv = 1.0 / det
-                i11 = c11 * inv
-                i12 = c12 * inv
-                i13 = c13 * inv
-                i21 = (j23 * j31 - j21 * j33) * inv
-                i22 = (j11 * j33 - j13 * j31) * inv
-                i23 = (j13 * j21 - j11 * j23) * inv
-                i31 = (j21 * j32 - j22 * j31) * inv
-                i32 = (j12 * j31 - j11 * j32) * inv
-                i33 = (j11 * j22 - j12 * j21) * inv
-        r1 = delta_d + (t11 + t12) / kst - delta  # Eq. (17) with the driver's steer (D7)
-        # rear wheels are not steered (delta_2j = 0): F' = F;  Eq. (21)
-        alt_sum = ((fpx11 + fpx12) + (fx21 + fx22)) / m2
-        atr_sum = ((fpy11 + fpy12) + (fy21 + fy22)) / m2
-        r2 = alt_sum - alt
-        r3 = atr_sum - atr
-        step = i11 * r1 + i12 * r2 + i13 * r3
-        done = (
-            abs(step) <= tol * abs(delta + step) + 1e-14
-            and abs(r2) <= tol * abs(alt_sum) + 1e-11
-            and abs(r3) <= tol * abs(atr_sum) + 1e-11
-        )
-        delta_used = delta
-        delta = delta + step
-        alt = alt + (i21 * r1 + i22 * r2 + i23 * r3)
-        atr = atr + (i31 * r1 + i32 * r2 + i33 * r3)
+        (
+            delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done, delta_used,
+            alt_sum, atr_sum, w11, w12, w21, w22, fy11, fy12, fy21, fy22, fx11, fx12, fx21,
+            fx22, d11, d12, d21, d22, s11, s12, s21, s22, fpx11, fpy11, fpx12, fpy12, short,
+        ) = loop_iteration(
+            g11, g12, g21, g22, w0f, w0r, pl, pt, h, gxl, gyl, wsus, delta_d, a_dem,
+            delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, it == 1, p,
+        )  # fmt: skip
         if done:
             conv = 1.0
             break
@@ -817,6 +723,157 @@ def solve_loop(
         (delta, alt, atr),  # the next iterate: warm start of the next call
         short,
     )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def loop_setup(beta, vv, r, h, dw, p):
+    """What :func:`solve_loop` keeps fixed during its iteration: the slip angles (18) without
+    the steer angle, the static loads less the vertical change (15) and the load slopes
+    dW/da_LT = pl (-1, -1, +1, +1), dW/da_TR = pt (-1, +1, -1, +1) of (13), (14) (with dynamic
+    roll only the roll-centre part depends on a_TR).  Returns ``(g11, g12, g21, g22, w0f,
+    w0r, pl, pt)``."""
+    m2 = p[P_M2]
+    lf = p[P_LF]
+    lr = p[P_LR]
+    d = p[P_D]
+    w0f = p[P_W0F] - dw
+    w0r = p[P_W0R] - dw
+    pl = 0.5 * m2 * h / (lf + lr)
+    if p[P_ROLL_DYN] != 0.0:
+        pt = 0.5 * m2 * p[P_HRC] / d
+    else:
+        pt = 0.5 * m2 * h / d
+    g11, g12, g21, g22 = wheel_slip_angles(beta, vv, r, lf, lr, d, 0.0, p[P_U_REG])
+    return g11, g12, g21, g22, w0f, w0r, pl, pt
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def loop_iteration(
+    g11, g12, g21, g22, w0f, w0r, pl, pt, h, gxl, gyl, wsus, delta_d, a_dem,
+    delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, first, p, with_slip=True,
+):  # fmt: skip
+    """One chord-Newton iteration of :func:`solve_loop` at the iterate (delta, a_LT, a_TR):
+    the loads (13)-(15), the four tyres, the body-axis forces (11), the residuals of (17),
+    (21) and the step with -J^-1 (``i11`` ... ``i33``), which the first iteration (``first``)
+    computes from the analytic Jacobian (identity when it is badly conditioned) and later
+    ones pass through.  Branch-free but for ``first`` and the braking switch (``a_dem``), which
+    are the same in every lane of the lane kernel; so it vectorises.
+
+    Returns ``(delta, a_LT, a_TR)`` of the next iterate, the nine entries of -J^-1, ``done``
+    (the convergence test of :func:`solve_loop`), the steer angle the tyres were evaluated at,
+    the force sums (21), then per wheel (11, 12, 21, 22) the loads, Fy, Fx, peaks D,
+    saturation flags, (F'x11, F'y11, F'x12, F'y12) and ``short`` (braking demand not met).
+    """
+    m2 = p[P_M2]
+    d = p[P_D]
+    kst = p[P_KST]
+    tol = p[P_TOL]
+    relative = p[P_RELATIVE] != 0.0
+    roll = p[P_ROLL_DYN] != 0.0
+    hrc = p[P_HRC]
+    braking = a_dem != 0.0
+    f_dem = -m2 * a_dem  # total longitudinal force demanded [N] (D11)
+    short = 0.0
+    if relative:  # Eq. (13) as printed: u' - r v = a_LT - gxl, v' + r u = a_TR - gyl
+        wtr, wtp = load_transfer(atr - gyl, alt - gxl, m2, h, d, p[P_LF], p[P_LR])
+    else:
+        wtr, wtp = load_transfer(atr, alt, m2, h, d, p[P_LF], p[P_LR])
+    if roll:  # dynamic roll: roll-centre part + roll moment (relative excluded, vehicle.py)
+        wtr = m2 * atr * hrc / d + wsus
+    w11, w12, w21, w22 = tyre_loads(w0f, w0r, wtp, wtr)  # (14), (15)
+    fy11, fx11, t11, q11, d11, s11, y11, yw11, xw11, tw11 = tyre_eval_full(
+        g11 - delta, w11, p, first, with_slip
+    )
+    fy12, fx12, t12, q12, d12, s12, y12, yw12, xw12, tw12 = tyre_eval_full(
+        g12 - delta, w12, p, first, with_slip
+    )
+    fy21, fx21, _, _, d21, s21, _, yw21, xw21, _ = tyre_eval_full(g21, w21, p, first, with_slip)
+    fy22, fx22, _, _, d22, s22, _, yw22, xw22, _ = tyre_eval_full(g22, w22, p, first, with_slip)
+    if braking:  # the demand's shares replace the fixed slip ratio (D11), ellipse (D13)
+        wsum = max(w11, 0.0) + max(w12, 0.0) + max(w21, 0.0) + max(w22, 0.0)
+        fx11, e11, xw11, sh11 = brake_wheel(f_dem, w11, wsum, p)
+        fx12, e12, xw12, sh12 = brake_wheel(f_dem, w12, wsum, p)
+        fx21, e21, xw21, sh21 = brake_wheel(f_dem, w21, wsum, p)
+        fx22, e22, xw22, sh22 = brake_wheel(f_dem, w22, wsum, p)
+        short = max(max(sh11, sh12), max(sh21, sh22))
+        fy11 *= e11
+        fy12 *= e12
+        fy21 *= e21
+        fy22 *= e22
+        t11 *= e11  # SAT = t Y with the reduced Y
+        t12 *= e12
+        if first:  # the slopes at fixed ellipse factors (the chord Jacobian may be rough)
+            q11 *= e11
+            q12 *= e12
+            y11 *= e11
+            y12 *= e12
+            yw11 *= e11
+            yw12 *= e12
+            yw21 *= e21
+            yw22 *= e22
+            tw11 *= e11
+            tw12 *= e12
+    if with_slip:  # the scalar kernel (libm); the lane kernel: branch-free
+        sd, cd = sin_cos(delta)
+    else:
+        sd, cd = vecmath.sin_cos(delta)
+    fpx11 = fx11 * cd - fy11 * sd  # body-axis forces, Eq. (11)
+    fpy11 = fx11 * sd + fy11 * cd
+    fpx12 = fx12 * cd - fy12 * sd
+    fpy12 = fx12 * sd + fy12 * cd
+    if first:  # chord Newton: the Jacobian of the first iterate is kept
+        den = 1.0 + (q11 + q12) / kst
+        # -J: row delta
+        j11 = den
+        j12 = -pl * (-tw11 - tw12) / kst
+        j13 = -pt * (-tw11 + tw12) / kst
+        # d F'/d W per wheel (Fy = -Y): front F'x: Fx' cos + Y' sin, F'y: Fx' sin - Y' cos
+        ax11 = xw11 * cd + yw11 * sd
+        ax12 = xw12 * cd + yw12 * sd
+        ay11 = xw11 * sd - yw11 * cd
+        ay12 = xw12 * sd - yw12 * cd
+        # rows a_LT, a_TR; d F'/d delta = (-F'y - Y' sin d, F'x + Y' cos d) per front wheel
+        j21 = ((fpy11 + fpy12) + (y11 + y12) * sd) / m2
+        j22 = 1.0 - pl * (-ax11 - ax12 + xw21 + xw22) / m2
+        j23 = -pt * (-ax11 + ax12 - xw21 + xw22) / m2
+        j31 = (-(fpx11 + fpx12) - (y11 + y12) * cd) / m2
+        j32 = -pl * (-ay11 - ay12 - yw21 - yw22) / m2
+        j33 = 1.0 - pt * (-ay11 + ay12 + yw21 - yw22) / m2
+        c11 = j22 * j33 - j23 * j32
+        c12 = j13 * j32 - j12 * j33
+        c13 = j12 * j23 - j13 * j22
+        det = j11 * c11 + j21 * c12 + j31 * c13
+        if den > 0.5 and det > 0.25:
+            inv = 1.0 / det
+            i11 = c11 * inv
+            i12 = c12 * inv
+            i13 = c13 * inv
+            i21 = (j23 * j31 - j21 * j33) * inv
+            i22 = (j11 * j33 - j13 * j31) * inv
+            i23 = (j13 * j21 - j11 * j23) * inv
+            i31 = (j21 * j32 - j22 * j31) * inv
+            i32 = (j12 * j31 - j11 * j32) * inv
+            i33 = (j11 * j22 - j12 * j21) * inv
+    r1 = delta_d + (t11 + t12) / kst - delta  # Eq. (17) with the driver's steer (D7)
+    # rear wheels are not steered (delta_2j = 0): F' = F;  Eq. (21)
+    alt_sum = ((fpx11 + fpx12) + (fx21 + fx22)) / m2
+    atr_sum = ((fpy11 + fpy12) + (fy21 + fy22)) / m2
+    r2 = alt_sum - alt
+    r3 = atr_sum - atr
+    step = i11 * r1 + i12 * r2 + i13 * r3
+    done = (
+        (abs(step) <= tol * abs(delta + step) + 1e-14)
+        & (abs(r2) <= tol * abs(alt_sum) + 1e-11)
+        & (abs(r3) <= tol * abs(atr_sum) + 1e-11)
+    )
+    return (
+        delta + step,
+        alt + (i21 * r1 + i22 * r2 + i23 * r3),
+        atr + (i31 * r1 + i32 * r2 + i33 * r3),
+        i11, i12, i13, i21, i22, i23, i31, i32, i33, done, delta,
+        alt_sum, atr_sum, w11, w12, w21, w22, fy11, fy12, fy21, fy22, fx11, fx12, fx21, fx22,
+        d11, d12, d21, d22, s11, s12, s21, s22, fpx11, fpy11, fpx12, fpy12, short,
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -29,6 +29,7 @@ from quakedrive.driver import OPEN_LOOP, get_driver
 from quakedrive.driver.braking import BrakingScenario, kernel_parameters
 from quakedrive.driver.pack import pack_drivers
 from quakedrive.errors import ParameterError
+from quakedrive.lanes import lanes_apply, run_batch_lanes
 from quakedrive.lists import finite_number as _finite_number
 from quakedrive.model import pack_parameters
 from quakedrive.motion import RoadMotion, prepare  # noqa: F401 - public here too
@@ -121,6 +122,11 @@ def _scales(scales) -> np.ndarray:
     return out
 
 
+#: run the open loop on the lane kernel (False: the scalar kernel for everything;
+#: the benchmark and the agreement tests switch it)
+USE_LANES = True
+
+
 def _run(
     motion, scales, speeds_kmh, veh, dt_sim, tol, maxit, env_dt, history, progress, drv, bp, t_warn
 ):
@@ -142,9 +148,18 @@ def _run(
     speeds = speeds_kmh / 3.6
     dp = pack_drivers(drv, veh, speeds_kmh, LANE_WIDTH_M, warning_time_s=t_warn)
     chunk = ncase if progress is None else max(1, min(ncase, 256))
+    lanes = USE_LANES and lanes_apply(p, dp, bp)
     for i0 in range(0, ncase, chunk):
         i1 = min(ncase, i0 + chunk)
         h = hist[i0:i1] if history else hist
+        if lanes:  # the open loop: cases in SIMD lanes (quakedrive.lanes)
+            run_batch_lanes(
+                gx, gy, gz, dt, nsub, scales[i0:i1], speeds[i0:i1], vg_peak, p, env_dt,
+                history, h, summ[i0:i1], env[i0:i1], ev[i0:i1], dp[i0:i1],
+            )  # fmt: skip
+            if progress is not None:
+                progress(i1, ncase, "simulating")
+            continue
         K.run_batch(
             gx,
             gy,

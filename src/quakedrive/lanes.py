@@ -1,0 +1,822 @@
+"""The lane kernel: LANES cases advance together in SIMD registers (internal).
+
+The same model, the same equations and the same events as :func:`quakedrive.kernel.run_case`
+(docs/performance.md): structure-of-arrays state (``y[NSTATE, LANES]``, ...), allocated once
+per block of LANES cases; the derivatives of all lanes are evaluated together by
+:func:`eval_lanes`, whose loops over the lanes are branch-free (selects) and compile to packed
+AVX code: the four tyres, the loop iteration (:func:`quakedrive.model.loop_iteration`, the
+function the scalar :func:`quakedrive.model.solve_loop` iterates), the branch-free
+transcendental functions of :mod:`quakedrive.vecmath`.  The loop iterates with a mask until
+its slowest lane has converged (or P_MAXIT, flagged like the scalar kernel's); converged lanes
+keep their values.
+
+Per-lane step control: every lane keeps its own sub-step count for a record interval
+(:func:`quakedrive.kernel.substeps_of`); the block runs the largest, lanes past their own
+count are masked, so every lane integrates exactly the scalar kernel's steps and its result
+does not depend on which cases share its block.  Monitors, events and stops run per lane in
+scalar code after each evaluation, with the scalar kernel's functions (``_monitor``,
+``_lane_monitor``).  Lanes that have stopped (spin-out, failure) and the padding of a last
+block are masked and write nothing.
+
+Scope: the open loop (dynamic or quasi-static roll, any speed; summaries and histories) with
+the paper's tyre (no fixed slip ratio, whose longitudinal Magic Formula calls exp); cases with
+a driver, braking or a slip ratio run on the scalar kernel (:func:`lanes_apply`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+from numba.np.unsafe.ndarray import to_fixed_tuple
+
+from quakedrive import vecmath
+from quakedrive.driver.braking import STOP_SPEED
+from quakedrive.driver.pack import D_ACTIVE, D_FRONT, D_HALF_W, D_LANE_HALF, D_REAR, D_Y0, ND
+from quakedrive.kernel import (
+    E_LIFT,
+    E_LOOP,
+    E_SAT,
+    E_SIDE,
+    E_SLOW,
+    E_SPIN,
+    K_LANE_MAX_OVER,
+    K_MAX_ITER,
+    K_MAX_NSUB,
+    K_MAX_SW,
+    K_MAX_SW_RATE,
+    K_MIN_W,
+    K_N_BRAKE_SHORT,
+    K_N_EVAL,
+    K_N_LOOP_FAIL,
+    K_N_ROWS,
+    K_STATUS,
+    K_SUM_ITER,
+    K_T_DETECT,
+    K_T_STOP,
+    NSUB_MAX,
+    STATUS_FAILED,
+    STATUS_OK,
+    STATUS_SPIN,
+    STATUS_UNSTABLE,
+    _init_summary,
+    _lane_monitor,
+    _monitor,
+    _write_row,
+    substeps_of,
+)
+from quakedrive.model import (
+    A_ADEM,
+    A_ALT,
+    A_ALT_NEXT,
+    A_ATR,
+    A_ATR_NEXT,
+    A_BETA,
+    A_BODY_BETA,
+    A_BRAKE_SHORT,
+    A_CONV,
+    A_DELTA,
+    A_DELTA_NEXT,
+    A_DPK,
+    A_FP,
+    A_FX,
+    A_FY,
+    A_H,
+    A_ITER,
+    A_PHI,
+    A_SAT,
+    A_SLIP,
+    A_SPEED,
+    A_THETA,
+    A_W,
+    NAUX,
+    NPARAM,
+    NSTATE,
+    P_C1,
+    P_C2,
+    P_CPHI,
+    P_D,
+    P_FT_MAX,
+    P_H0,
+    P_HRC,
+    P_IX,
+    P_IZ,
+    P_K1,
+    P_K2,
+    P_KPHI,
+    P_LF,
+    P_LR,
+    P_M1,
+    P_M2,
+    P_MAXIT,
+    P_MIN_SPEED_FRACTION,
+    P_ROLL_DYN,
+    P_SLIP,
+    P_SPIN_BETA,
+    P_U_REG,
+    S_PHI,
+    S_PHID,
+    S_PSI,
+    S_R,
+    S_U,
+    S_V,
+    S_Y,
+    S_Z1,
+    S_Z1D,
+    S_Z2,
+    S_Z2D,
+    body_slip,
+    cg_height,
+    loop_iteration,
+    loop_setup,
+    pitch_angle,
+    roll_acceleration,
+    roll_angle,
+    roll_moment_transfer,
+    vertical_accelerations,
+    vertical_load_change,
+    yaw_acceleration,
+)
+from quakedrive.numba_cache import drop_stale_cache
+
+drop_stale_cache(
+    __file__,
+    ("kernel.py", "model.py", "tyre.py", "vecmath.py", "driver/pack.py", "driver/braking.py"),
+)
+
+#: cases per block (the SIMD width is the compiler's: 4 doubles in a ymm register here)
+LANES = 8
+#: rows of the loop-iteration scratch q[NQ, LANES] (the outputs of model.loop_iteration)
+NQ = 41
+Q_DONE = 12
+#: rows of the fixed part c[NC, LANES] of an evaluation
+NC = 20
+#: the work array of a block: rows of LANES values at fixed offsets, one array so that the
+#: compiler sees every access of the vector loops as one base plus a constant (no aliasing
+#: checks): the stage state, the ground accelerations, aux, the derivative, the mask, q, c
+R_YT = 0
+R_G = R_YT + NSTATE
+R_AUX = R_G + 3
+R_DS = R_AUX + NAUX
+R_ACT = R_DS + NSTATE
+R_Q = R_ACT + 1
+R_C = R_Q + NQ
+NW = R_C + NC
+
+
+@njit(cache=True, error_model="numpy")
+def eval_lanes(wk, p) -> None:
+    """The derivatives of every lane: :func:`quakedrive.model.evaluate` (open loop) in SoA.
+
+    ``wk`` is the block's work array (rows of LANES, offsets ``R_*``): in it the stage states
+    (R_YT, NSTATE rows), the ground accelerations [m/s2] (R_G, 3 rows), aux (R_AUX, NAUX rows:
+    the warm start in ``A_*_NEXT``, the derived quantities out for the lanes whose mask
+    R_ACT != 0; the others keep theirs), the derivatives out (R_DS), scratch q (R_Q), c (R_C).
+    Operation for operation the scalar ``evaluate`` (with ``delta_d`` = ``a_dem`` = 0) but for
+    the transcendental functions (:mod:`quakedrive.vecmath`, <= 2 ulp from libm's).
+    """
+    roll = p[P_ROLL_DYN] != 0.0
+    m2 = p[P_M2]
+    maxit = int(p[P_MAXIT])
+    for ln in range(LANES):  # the fixed part and the first iteration (with the Jacobian)
+        u = wk[(R_YT + S_U) * LANES + ln]
+        v = wk[(R_YT + S_V) * LANES + ln]
+        r = wk[(R_YT + S_R) * LANES + ln]
+        z1 = wk[(R_YT + S_Z1) * LANES + ln]
+        z1d = wk[(R_YT + S_Z1D) * LANES + ln]
+        z2 = wk[(R_YT + S_Z2) * LANES + ln]
+        sp, cp = vecmath.sin_cos(wk[(R_YT + S_PSI) * LANES + ln])
+        gxl = wk[(R_G) * LANES + ln] * cp + wk[(R_G + 1) * LANES + ln] * sp  # (11a)
+        gyl = -wk[(R_G) * LANES + ln] * sp + wk[(R_G + 1) * LANES + ln] * cp  # (11b)
+        h = cg_height(p[P_H0], z2)  # (16)
+        dw = min(vertical_load_change(p[P_K1], p[P_C1], z1, z1d), 0.25 * p[P_FT_MAX])
+        beta, vv = body_slip(u, v, p[P_U_REG], True)  # (19)
+        wsus = h_r = 0.0
+        if roll:
+            h_r = h - p[P_HRC]
+            wsus = roll_moment_transfer(
+                wk[(R_YT + S_PHI) * LANES + ln],
+                wk[(R_YT + S_PHID) * LANES + ln],
+                m2,
+                h_r,
+                p[P_KPHI],
+                p[P_CPHI],
+                p[P_D],
+            )
+        g11, g12, g21, g22, w0f, w0r, pl, pt = loop_setup(beta, vv, r, h, dw, p)
+        wk[(R_C + 0) * LANES + ln] = g11
+        wk[(R_C + 1) * LANES + ln] = g12
+        wk[(R_C + 2) * LANES + ln] = g21
+        wk[(R_C + 3) * LANES + ln] = g22
+        wk[(R_C + 4) * LANES + ln] = w0f
+        wk[(R_C + 5) * LANES + ln] = w0r
+        wk[(R_C + 6) * LANES + ln] = pl
+        wk[(R_C + 7) * LANES + ln] = pt
+        wk[(R_C + 8) * LANES + ln] = h
+        wk[(R_C + 9) * LANES + ln] = gxl
+        wk[(R_C + 10) * LANES + ln] = gyl
+        wk[(R_C + 11) * LANES + ln] = wsus
+        wk[(R_C + 12) * LANES + ln] = sp
+        wk[(R_C + 13) * LANES + ln] = cp
+        wk[(R_C + 14) * LANES + ln] = beta
+        wk[(R_C + 15) * LANES + ln] = vv
+        wk[(R_C + 16) * LANES + ln] = h_r
+        out = loop_iteration(
+            g11,
+            g12,
+            g21,
+            g22,
+            w0f,
+            w0r,
+            pl,
+            pt,
+            h,
+            gxl,
+            gyl,
+            wsus,
+            0.0,
+            0.0,
+            wk[(R_AUX + A_DELTA_NEXT) * LANES + ln],
+            wk[(R_AUX + A_ALT_NEXT) * LANES + ln],
+            wk[(R_AUX + A_ATR_NEXT) * LANES + ln],
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            True,
+            p,
+            False,
+        )
+        (
+            delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done, delta_used, alt_sum,
+            atr_sum, w11, w12, w21, w22, fy11, fy12, fy21, fy22, fx11, fx12, fx21, fx22, d11, d12,
+            d21, d22, s11, s12, s21, s22, fpx11, fpy11, fpx12, fpy12, short,
+        ) = out  # fmt: skip
+        wk[(R_C + 17) * LANES + ln] = 1.0  # iterations
+        wk[(R_Q + 0) * LANES + ln] = delta
+        wk[(R_Q + 1) * LANES + ln] = alt
+        wk[(R_Q + 2) * LANES + ln] = atr
+        wk[(R_Q + 3) * LANES + ln] = i11
+        wk[(R_Q + 4) * LANES + ln] = i12
+        wk[(R_Q + 5) * LANES + ln] = i13
+        wk[(R_Q + 6) * LANES + ln] = i21
+        wk[(R_Q + 7) * LANES + ln] = i22
+        wk[(R_Q + 8) * LANES + ln] = i23
+        wk[(R_Q + 9) * LANES + ln] = i31
+        wk[(R_Q + 10) * LANES + ln] = i32
+        wk[(R_Q + 11) * LANES + ln] = i33
+        wk[(R_Q + 12) * LANES + ln] = (
+            1.0 if (done | (wk[(R_ACT) * LANES + ln] == 0.0)) else 0.0
+        )  # masked lanes: done
+        wk[(R_Q + 13) * LANES + ln] = delta_used
+        wk[(R_Q + 14) * LANES + ln] = alt_sum
+        wk[(R_Q + 15) * LANES + ln] = atr_sum
+        wk[(R_Q + 16) * LANES + ln] = w11
+        wk[(R_Q + 17) * LANES + ln] = w12
+        wk[(R_Q + 18) * LANES + ln] = w21
+        wk[(R_Q + 19) * LANES + ln] = w22
+        wk[(R_Q + 20) * LANES + ln] = fy11
+        wk[(R_Q + 21) * LANES + ln] = fy12
+        wk[(R_Q + 22) * LANES + ln] = fy21
+        wk[(R_Q + 23) * LANES + ln] = fy22
+        wk[(R_Q + 24) * LANES + ln] = fx11
+        wk[(R_Q + 25) * LANES + ln] = fx12
+        wk[(R_Q + 26) * LANES + ln] = fx21
+        wk[(R_Q + 27) * LANES + ln] = fx22
+        wk[(R_Q + 28) * LANES + ln] = d11
+        wk[(R_Q + 29) * LANES + ln] = d12
+        wk[(R_Q + 30) * LANES + ln] = d21
+        wk[(R_Q + 31) * LANES + ln] = d22
+        wk[(R_Q + 32) * LANES + ln] = s11
+        wk[(R_Q + 33) * LANES + ln] = s12
+        wk[(R_Q + 34) * LANES + ln] = s21
+        wk[(R_Q + 35) * LANES + ln] = s22
+        wk[(R_Q + 36) * LANES + ln] = fpx11
+        wk[(R_Q + 37) * LANES + ln] = fpy11
+        wk[(R_Q + 38) * LANES + ln] = fpx12
+        wk[(R_Q + 39) * LANES + ln] = fpy12
+        wk[(R_Q + 40) * LANES + ln] = short
+        wk[(R_C + 18) * LANES + ln] = 1.0 if done else 0.0  # converged
+    it = 1
+    while it < maxit:  # the vector iterates until its slowest lane has converged
+        left = 0.0
+        for ln in range(LANES):
+            left += 1.0 - wk[(R_Q + Q_DONE) * LANES + ln]
+        if left == 0.0:
+            break
+        it += 1
+        for ln in range(LANES):
+            run = wk[(R_Q + Q_DONE) * LANES + ln] == 0.0
+            out = loop_iteration(
+                wk[(R_C + 0) * LANES + ln],
+                wk[(R_C + 1) * LANES + ln],
+                wk[(R_C + 2) * LANES + ln],
+                wk[(R_C + 3) * LANES + ln],
+                wk[(R_C + 4) * LANES + ln],
+                wk[(R_C + 5) * LANES + ln],
+                wk[(R_C + 6) * LANES + ln],
+                wk[(R_C + 7) * LANES + ln],
+                wk[(R_C + 8) * LANES + ln],
+                wk[(R_C + 9) * LANES + ln],
+                wk[(R_C + 10) * LANES + ln],
+                wk[(R_C + 11) * LANES + ln],
+                0.0,
+                0.0,
+                wk[(R_Q + 0) * LANES + ln],
+                wk[(R_Q + 1) * LANES + ln],
+                wk[(R_Q + 2) * LANES + ln],
+                wk[(R_Q + 3) * LANES + ln],
+                wk[(R_Q + 4) * LANES + ln],
+                wk[(R_Q + 5) * LANES + ln],
+                wk[(R_Q + 6) * LANES + ln],
+                wk[(R_Q + 7) * LANES + ln],
+                wk[(R_Q + 8) * LANES + ln],
+                wk[(R_Q + 9) * LANES + ln],
+                wk[(R_Q + 10) * LANES + ln],
+                wk[(R_Q + 11) * LANES + ln],
+                False,
+                p,
+                False,
+            )
+            (
+                delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done, delta_used,
+                alt_sum, atr_sum, w11, w12, w21, w22, fy11, fy12, fy21, fy22, fx11, fx12, fx21,
+                fx22, d11, d12, d21, d22, s11, s12, s21, s22, fpx11, fpy11, fpx12, fpy12, short,
+            ) = out  # fmt: skip
+            wk[(R_Q + 0) * LANES + ln] = delta if run else wk[(R_Q + 0) * LANES + ln]
+            wk[(R_Q + 1) * LANES + ln] = alt if run else wk[(R_Q + 1) * LANES + ln]
+            wk[(R_Q + 2) * LANES + ln] = atr if run else wk[(R_Q + 2) * LANES + ln]
+            wk[(R_Q + 12) * LANES + ln] = (
+                (1.0 if done else 0.0) if run else wk[(R_Q + 12) * LANES + ln]
+            )
+            wk[(R_Q + 13) * LANES + ln] = delta_used if run else wk[(R_Q + 13) * LANES + ln]
+            wk[(R_Q + 14) * LANES + ln] = alt_sum if run else wk[(R_Q + 14) * LANES + ln]
+            wk[(R_Q + 15) * LANES + ln] = atr_sum if run else wk[(R_Q + 15) * LANES + ln]
+            wk[(R_Q + 16) * LANES + ln] = w11 if run else wk[(R_Q + 16) * LANES + ln]
+            wk[(R_Q + 17) * LANES + ln] = w12 if run else wk[(R_Q + 17) * LANES + ln]
+            wk[(R_Q + 18) * LANES + ln] = w21 if run else wk[(R_Q + 18) * LANES + ln]
+            wk[(R_Q + 19) * LANES + ln] = w22 if run else wk[(R_Q + 19) * LANES + ln]
+            wk[(R_Q + 20) * LANES + ln] = fy11 if run else wk[(R_Q + 20) * LANES + ln]
+            wk[(R_Q + 21) * LANES + ln] = fy12 if run else wk[(R_Q + 21) * LANES + ln]
+            wk[(R_Q + 22) * LANES + ln] = fy21 if run else wk[(R_Q + 22) * LANES + ln]
+            wk[(R_Q + 23) * LANES + ln] = fy22 if run else wk[(R_Q + 23) * LANES + ln]
+            wk[(R_Q + 24) * LANES + ln] = fx11 if run else wk[(R_Q + 24) * LANES + ln]
+            wk[(R_Q + 25) * LANES + ln] = fx12 if run else wk[(R_Q + 25) * LANES + ln]
+            wk[(R_Q + 26) * LANES + ln] = fx21 if run else wk[(R_Q + 26) * LANES + ln]
+            wk[(R_Q + 27) * LANES + ln] = fx22 if run else wk[(R_Q + 27) * LANES + ln]
+            wk[(R_Q + 28) * LANES + ln] = d11 if run else wk[(R_Q + 28) * LANES + ln]
+            wk[(R_Q + 29) * LANES + ln] = d12 if run else wk[(R_Q + 29) * LANES + ln]
+            wk[(R_Q + 30) * LANES + ln] = d21 if run else wk[(R_Q + 30) * LANES + ln]
+            wk[(R_Q + 31) * LANES + ln] = d22 if run else wk[(R_Q + 31) * LANES + ln]
+            wk[(R_Q + 32) * LANES + ln] = s11 if run else wk[(R_Q + 32) * LANES + ln]
+            wk[(R_Q + 33) * LANES + ln] = s12 if run else wk[(R_Q + 33) * LANES + ln]
+            wk[(R_Q + 34) * LANES + ln] = s21 if run else wk[(R_Q + 34) * LANES + ln]
+            wk[(R_Q + 35) * LANES + ln] = s22 if run else wk[(R_Q + 35) * LANES + ln]
+            wk[(R_Q + 36) * LANES + ln] = fpx11 if run else wk[(R_Q + 36) * LANES + ln]
+            wk[(R_Q + 37) * LANES + ln] = fpy11 if run else wk[(R_Q + 37) * LANES + ln]
+            wk[(R_Q + 38) * LANES + ln] = fpx12 if run else wk[(R_Q + 38) * LANES + ln]
+            wk[(R_Q + 39) * LANES + ln] = fpy12 if run else wk[(R_Q + 39) * LANES + ln]
+            wk[(R_Q + 40) * LANES + ln] = short if run else wk[(R_Q + 40) * LANES + ln]
+            wk[(R_C + 17) * LANES + ln] = wk[(R_C + 17) * LANES + ln] + (1.0 if run else 0.0)
+            wk[(R_C + 18) * LANES + ln] = (
+                (1.0 if done else 0.0) if run else wk[(R_C + 18) * LANES + ln]
+            )
+    for ln in range(LANES):  # the rest of evaluate: roll, vertical, yaw, the derivative
+        a = wk[(R_ACT) * LANES + ln] != 0.0
+        u = wk[(R_YT + S_U) * LANES + ln]
+        v = wk[(R_YT + S_V) * LANES + ln]
+        r = wk[(R_YT + S_R) * LANES + ln]
+        phi = wk[(R_YT + S_PHI) * LANES + ln]
+        phid = wk[(R_YT + S_PHID) * LANES + ln]
+        h = wk[(R_C + 8) * LANES + ln]
+        alt = wk[(R_Q + 14) * LANES + ln]
+        atr = wk[(R_Q + 15) * LANES + ln]
+        if roll:
+            phi_out = phi
+            phidd = roll_acceleration(
+                phi, phid, atr, m2, wk[(R_C + 16) * LANES + ln], p[P_KPHI], p[P_CPHI], p[P_IX]
+            )
+        else:
+            phi_out = roll_angle(atr, m2, h, p[P_KPHI])  # (3)
+            phidd = 0.0
+        z1dd, z2dd = vertical_accelerations(
+            wk[(R_YT + S_Z1) * LANES + ln],
+            wk[(R_YT + S_Z1D) * LANES + ln],
+            wk[(R_YT + S_Z2) * LANES + ln],
+            wk[(R_YT + S_Z2D) * LANES + ln],
+            wk[(R_G + 2) * LANES + ln],
+            p[P_M1],
+            m2,
+            p[P_K1],
+            p[P_K2],
+            p[P_C1],
+            p[P_C2],
+            p[P_FT_MAX],
+        )
+        rdot = yaw_acceleration(
+            wk[(R_Q + 36) * LANES + ln],
+            wk[(R_Q + 38) * LANES + ln],
+            wk[(R_Q + 26) * LANES + ln],
+            wk[(R_Q + 27) * LANES + ln],
+            wk[(R_Q + 37) * LANES + ln],
+            wk[(R_Q + 39) * LANES + ln],
+            wk[(R_Q + 22) * LANES + ln],
+            wk[(R_Q + 23) * LANES + ln],
+            p[P_LF],
+            p[P_LR],
+            p[P_D],
+            p[P_IZ],
+        )
+        sp = wk[(R_C + 12) * LANES + ln]
+        cp = wk[(R_C + 13) * LANES + ln]
+        wk[(R_DS + 0) * LANES + ln] = alt + v * r - wk[(R_C + 9) * LANES + ln]  # (11a)
+        wk[(R_DS + 1) * LANES + ln] = atr - u * r - wk[(R_C + 10) * LANES + ln]  # (11b)
+        wk[(R_DS + 2) * LANES + ln] = rdot
+        wk[(R_DS + 3) * LANES + ln] = r
+        wk[(R_DS + 4) * LANES + ln] = u * cp - v * sp
+        wk[(R_DS + 5) * LANES + ln] = u * sp + v * cp
+        wk[(R_DS + 6) * LANES + ln] = wk[(R_YT + S_Z1D) * LANES + ln]
+        wk[(R_DS + 7) * LANES + ln] = z1dd
+        wk[(R_DS + 8) * LANES + ln] = wk[(R_YT + S_Z2D) * LANES + ln]
+        wk[(R_DS + 9) * LANES + ln] = z2dd
+        wk[(R_DS + 10) * LANES + ln] = phid
+        wk[(R_DS + 11) * LANES + ln] = phidd
+        wk[(R_DS + 12) * LANES + ln] = 0.0
+        wk[(R_DS + 13) * LANES + ln] = 0.0
+        du = wk[(R_Q + 13) * LANES + ln]
+        wk[(R_AUX + A_DELTA) * LANES + ln] = du if a else wk[(R_AUX + A_DELTA) * LANES + ln]
+        wk[(R_AUX + A_ALT) * LANES + ln] = alt if a else wk[(R_AUX + A_ALT) * LANES + ln]
+        wk[(R_AUX + A_ATR) * LANES + ln] = atr if a else wk[(R_AUX + A_ATR) * LANES + ln]
+        for i in range(4):
+            wk[(R_AUX + A_W + i) * LANES + ln] = (
+                wk[(R_Q + 16 + i) * LANES + ln] if a else wk[(R_AUX + A_W + i) * LANES + ln]
+            )
+            wk[(R_AUX + A_FY + i) * LANES + ln] = (
+                wk[(R_Q + 20 + i) * LANES + ln] if a else wk[(R_AUX + A_FY + i) * LANES + ln]
+            )
+            wk[(R_AUX + A_FX + i) * LANES + ln] = (
+                wk[(R_Q + 24 + i) * LANES + ln] if a else wk[(R_AUX + A_FX + i) * LANES + ln]
+            )
+            wk[(R_AUX + A_DPK + i) * LANES + ln] = (
+                wk[(R_Q + 28 + i) * LANES + ln] if a else wk[(R_AUX + A_DPK + i) * LANES + ln]
+            )
+            wk[(R_AUX + A_SAT + i) * LANES + ln] = (
+                wk[(R_Q + 32 + i) * LANES + ln] if a else wk[(R_AUX + A_SAT + i) * LANES + ln]
+            )
+            wk[(R_AUX + A_FP + i) * LANES + ln] = (
+                wk[(R_Q + 36 + i) * LANES + ln] if a else wk[(R_AUX + A_FP + i) * LANES + ln]
+            )
+            wk[(R_AUX + A_SLIP + i) * LANES + ln] = (
+                p[P_SLIP] if a else wk[(R_AUX + A_SLIP + i) * LANES + ln]
+            )
+        wk[(R_AUX + A_BETA) * LANES + ln] = (
+            wk[(R_C + 0) * LANES + ln] - du if a else wk[(R_AUX + A_BETA) * LANES + ln]
+        )
+        wk[(R_AUX + A_BETA + 1) * LANES + ln] = (
+            wk[(R_C + 1) * LANES + ln] - du if a else wk[(R_AUX + A_BETA + 1) * LANES + ln]
+        )
+        wk[(R_AUX + A_BETA + 2) * LANES + ln] = (
+            wk[(R_C + 2) * LANES + ln] if a else wk[(R_AUX + A_BETA + 2) * LANES + ln]
+        )
+        wk[(R_AUX + A_BETA + 3) * LANES + ln] = (
+            wk[(R_C + 3) * LANES + ln] if a else wk[(R_AUX + A_BETA + 3) * LANES + ln]
+        )
+        wk[(R_AUX + A_ITER) * LANES + ln] = (
+            wk[(R_C + 17) * LANES + ln] if a else wk[(R_AUX + A_ITER) * LANES + ln]
+        )
+        wk[(R_AUX + A_CONV) * LANES + ln] = (
+            wk[(R_C + 18) * LANES + ln] if a else wk[(R_AUX + A_CONV) * LANES + ln]
+        )
+        wk[(R_AUX + A_H) * LANES + ln] = h if a else wk[(R_AUX + A_H) * LANES + ln]
+        wk[(R_AUX + A_PHI) * LANES + ln] = phi_out if a else wk[(R_AUX + A_PHI) * LANES + ln]
+        th = pitch_angle(alt, m2, h, p[P_K2], p[P_LF], p[P_LR])  # (5)
+        wk[(R_AUX + A_THETA) * LANES + ln] = th if a else wk[(R_AUX + A_THETA) * LANES + ln]
+        wk[(R_AUX + A_BODY_BETA) * LANES + ln] = (
+            wk[(R_C + 14) * LANES + ln] if a else wk[(R_AUX + A_BODY_BETA) * LANES + ln]
+        )
+        wk[(R_AUX + A_SPEED) * LANES + ln] = (
+            wk[(R_C + 15) * LANES + ln] if a else wk[(R_AUX + A_SPEED) * LANES + ln]
+        )
+        wk[(R_AUX + A_DELTA_NEXT) * LANES + ln] = (
+            wk[(R_Q + 0) * LANES + ln] if a else wk[(R_AUX + A_DELTA_NEXT) * LANES + ln]
+        )
+        wk[(R_AUX + A_ALT_NEXT) * LANES + ln] = (
+            wk[(R_Q + 1) * LANES + ln] if a else wk[(R_AUX + A_ALT_NEXT) * LANES + ln]
+        )
+        wk[(R_AUX + A_ATR_NEXT) * LANES + ln] = (
+            wk[(R_Q + 2) * LANES + ln] if a else wk[(R_AUX + A_ATR_NEXT) * LANES + ln]
+        )
+        wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln] = (
+            wk[(R_Q + 40) * LANES + ln] if a else wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln]
+        )
+        wk[(R_AUX + A_ADEM) * LANES + ln] = 0.0 if a else wk[(R_AUX + A_ADEM) * LANES + ln]
+
+
+@njit(cache=True, error_model="numpy")
+def run_block(
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
+):
+    """Integrate up to LANES cases (open loop) together; :func:`quakedrive.kernel.run_case`
+    for each of them (same arguments per case; ``scales``, ``speeds``, ``summ``, ``env``,
+    ``ev``, ``dp`` and, in history mode, ``hist`` hold the block's cases, at most LANES)."""
+    n = gx.size
+    nenv = env.shape[1]
+    nl = scales.size
+    y = np.zeros((NSTATE, LANES))
+    ks = np.zeros((4, NSTATE, LANES))
+    wk = np.zeros(NW * LANES)  # eval_lanes' work array; the views below are its rows
+    yt = wk[R_YT * LANES : (R_YT + NSTATE) * LANES].reshape((NSTATE, LANES))
+    aux = wk[R_AUX * LANES : (R_AUX + NAUX) * LANES].reshape((NAUX, LANES))
+    dso = wk[R_DS * LANES : (R_DS + NSTATE) * LANES].reshape((NSTATE, LANES))
+    gxs = wk[R_G * LANES : (R_G + 1) * LANES]
+    gys = wk[(R_G + 1) * LANES : (R_G + 2) * LANES]
+    gzs = wk[(R_G + 2) * LANES : (R_G + 3) * LANES]
+    act = wk[R_ACT * LANES : (R_ACT + 1) * LANES]  # evaluating now
+    live = np.zeros(LANES, dtype=np.bool_)  # the case has not ended
+    nk = np.zeros(LANES, dtype=np.int64)
+    hh = np.zeros(LANES)
+    rh = np.ones(LANES)
+    max_nk = np.zeros(LANES, dtype=np.int64)
+    status = np.zeros(LANES, dtype=np.int64)
+    stop = np.zeros(LANES, dtype=np.bool_)
+    have_prev = np.zeros(LANES, dtype=np.bool_)
+    w0 = np.zeros((3, LANES))
+    w1 = np.zeros((3, LANES))
+    cnt = np.zeros((4, LANES))  # n_eval, sum_iter, max_iter, n_fail
+    v_min = np.zeros(LANES)
+    sp_prev = np.zeros(LANES)
+    t_prev = np.zeros(LANES)
+    max_y = np.zeros(LANES)
+    ie = np.zeros(LANES, dtype=np.int64)
+    rows = np.zeros(LANES, dtype=np.int64)
+    g0 = np.zeros((3, LANES))
+    dg = np.zeros((3, LANES))
+    yl = np.zeros(NSTATE)  # one lane's state and aux, contiguous, for the monitors
+    al = np.zeros(NAUX)
+    spin_beta = p[P_SPIN_BETA]
+    f_min = p[P_MIN_SPEED_FRACTION]
+    u_reg = p[P_U_REG]
+    half_d = 0.5 * p[P_D]
+    eps_t = 1e-9 * dt
+    for ln in range(nl):
+        _init_summary(summ[ln], ev[ln], env[ln])
+        y[S_U, ln] = speeds[ln]
+        y[S_Y, ln] = dp[ln, D_Y0]
+        v_min[ln] = min(f_min * speeds[ln], speeds[ln] - abs(scales[ln]) * vg_peak)
+        live[ln] = True
+        nk[ln] = nsub
+        hh[ln] = dt / nsub
+        max_nk[ln] = nsub
+    k = 0
+    while k < n:
+        last = k == n - 1
+        ns_max = 0
+        for ln in range(nl):
+            stop[ln] = not live[ln]
+            if not live[ln]:
+                continue
+            if not last:
+                nk_new = substeps_of(
+                    y[S_U, ln], y[S_V, ln], y[S_R, ln], aux[A_W, ln], aux[A_W + 1, ln],
+                    aux[A_W + 2, ln], aux[A_W + 3, ln], nsub, dt, p,
+                )  # fmt: skip
+                if nk_new > NSUB_MAX:
+                    status[ln] = STATUS_UNSTABLE
+                    live[ln] = False
+                    stop[ln] = True
+                    continue
+                if nk_new != nk[ln]:
+                    rh[ln] = nk[ln] / nk_new
+                    nk[ln] = nk_new
+                    hh[ln] = dt / nk_new
+                max_nk[ln] = max(max_nk[ln], nk[ln])
+            ns_max = max(ns_max, 1 if last else nk[ln])
+            sc = scales[ln]
+            for j, g in enumerate((gx, gy, gz)):
+                g0[j, ln] = g[k] * sc
+                dg[j, ln] = 0.0 if last else g[k + 1] * sc - g0[j, ln]
+        for s in range(ns_max):
+            for ln in range(nl):  # lanes past their own sub-step count wait
+                if live[ln] and not last and s >= nk[ln]:
+                    stop[ln] = True
+            for stage in range(4):
+                for ln in range(LANES):
+                    act[ln] = 0.0 if (ln >= nl or stop[ln]) else 1.0
+                    if act[ln] == 0.0:
+                        continue
+                    nkl = nk[ln]
+                    h = hh[ln]
+                    t = (k + s / nkl) * dt
+                    if stage == 0:
+                        f = s / nkl
+                        for i in range(NSTATE):
+                            yt[i, ln] = y[i, ln]
+                    elif stage == 1:
+                        f = (s + 0.5) / nkl
+                        for i in range(NSTATE):
+                            yt[i, ln] = y[i, ln] + 0.5 * h * ks[0, i, ln]
+                        if have_prev[ln]:  # linear predictor from the previous sub-step
+                            if rh[ln] == 1.0:
+                                aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * (w1[0, ln] - w0[0, ln])
+                                aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * (w1[1, ln] - w0[1, ln])
+                                aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * (w1[2, ln] - w0[2, ln])
+                            else:
+                                r_ = rh[ln]
+                                aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * r_ * (
+                                    w1[0, ln] - w0[0, ln]
+                                )
+                                aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * r_ * (w1[1, ln] - w0[1, ln])
+                                aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * r_ * (w1[2, ln] - w0[2, ln])
+                                rh[ln] = 1.0
+                        for j in range(3):
+                            w0[j, ln] = w1[j, ln]
+                        have_prev[ln] = True
+                    elif stage == 2:
+                        f = (s + 0.5) / nkl
+                        for i in range(NSTATE):
+                            yt[i, ln] = y[i, ln] + 0.5 * h * ks[1, i, ln]
+                    else:
+                        f = (s + 1.0) / nkl
+                        for i in range(NSTATE):
+                            yt[i, ln] = y[i, ln] + h * ks[2, i, ln]
+                        aux[A_DELTA_NEXT, ln] = 2.0 * aux[A_DELTA_NEXT, ln] - w1[0, ln]
+                        aux[A_ALT_NEXT, ln] = 2.0 * aux[A_ALT_NEXT, ln] - w1[1, ln]
+                        aux[A_ATR_NEXT, ln] = 2.0 * aux[A_ATR_NEXT, ln] - w1[2, ln]
+                    gxs[ln] = g0[0, ln] + dg[0, ln] * f
+                    gys[ln] = g0[1, ln] + dg[1, ln] * f
+                    gzs[ln] = g0[2, ln] + dg[2, ln] * f
+                if act.sum() == 0.0:  # every lane is past its sub-steps or stopped
+                    continue
+                eval_lanes(wk, p)
+                for ln in range(nl):
+                    if act[ln] == 0.0:
+                        continue
+                    nkl = nk[ln]
+                    h = hh[ln]
+                    t = (k + s / nkl) * dt
+                    ts = t  # the stage times of the scalar kernel
+                    if stage == 1 or stage == 2:
+                        ts = t + 0.5 * h
+                    elif stage == 3:
+                        ts = t + h
+                    for i in range(NSTATE):
+                        ks[stage, i, ln] = dso[i, ln]
+                    evl = ev[ln]
+                    if aux[A_CONV, ln] == 0.0:
+                        cnt[3, ln] += 1.0
+                        if evl[E_LOOP] < 0.0:
+                            evl[E_LOOP] = ts
+                    for i in range(4):
+                        if aux[A_W + i, ln] <= 0.0 and evl[E_LIFT + i] < 0.0:
+                            evl[E_LIFT + i] = ts
+                        if aux[A_SAT + i, ln] != 0.0 and evl[E_SAT + i] < 0.0:
+                            evl[E_SAT + i] = ts
+                    if evl[E_SIDE] < 0.0 and (
+                        (aux[A_W, ln] <= 0.0 and aux[A_W + 2, ln] <= 0.0)
+                        or (aux[A_W + 1, ln] <= 0.0 and aux[A_W + 3, ln] <= 0.0)
+                    ):
+                        evl[E_SIDE] = ts
+                    cnt[0, ln] += 1.0
+                    cnt[1, ln] += aux[A_ITER, ln]
+                    cnt[2, ln] = max(cnt[2, ln], aux[A_ITER, ln])
+                    if stage != 0:
+                        continue
+                    w1[0, ln] = aux[A_DELTA_NEXT, ln]
+                    w1[1, ln] = aux[A_ALT_NEXT, ln]
+                    w1[2, ln] = aux[A_ATR_NEXT, ln]
+                    z = 0.0
+                    for i in range(NSTATE):
+                        z += y[i, ln] * 0.0
+                    for i in range(NAUX):
+                        z += aux[i, ln] * 0.0
+                    if not math.isfinite(z):
+                        status[ln] = STATUS_FAILED
+                        stop[ln] = True
+                        live[ln] = False
+                        continue
+                    for i in range(NSTATE):
+                        yl[i] = y[i, ln]
+                    for i in range(NAUX):
+                        al[i] = aux[i, ln]
+                    sml = summ[ln]
+                    if s == 0:  # a record sample: monitor, envelope (open loop: no slips)
+                        _monitor(t, yl, al, sml, evl)
+                        _lane_monitor(
+                            t, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W], dp[ln, D_FRONT],
+                            dp[ln, D_REAR],
+                        )  # fmt: skip
+                        sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[13]))
+                        sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, 13, ln]))
+                        ay = abs(yl[S_Y])
+                        if ay > max_y[ln]:
+                            max_y[ln] = ay
+                        while ie[ln] < nenv and t >= ie[ln] * env_dt - eps_t:
+                            env[ln, ie[ln]] = max_y[ln]
+                            ie[ln] += 1
+                        if history:
+                            _write_row(hist[ln], k, yl, al)
+                        rows[ln] = k + 1
+                    speed = math.sqrt(yl[S_U] * yl[S_U] + yl[S_V] * yl[S_V])
+                    if sml[K_T_STOP] == np.inf and speed <= STOP_SPEED:
+                        sml[K_T_STOP] = t
+                        if sp_prev[ln] > STOP_SPEED:
+                            sml[K_T_STOP] = t_prev[ln] + (t - t_prev[ln]) * (
+                                (sp_prev[ln] - STOP_SPEED) / (sp_prev[ln] - speed)
+                            )
+                    sp_prev[ln] = speed
+                    t_prev[ln] = t
+                    if evl[E_SLOW] < 0.0 and (
+                        abs(yl[S_U]) < u_reg or speed - half_d * abs(yl[S_R]) < u_reg
+                    ):
+                        evl[E_SLOW] = t
+                    if abs(al[A_BODY_BETA]) > spin_beta or speed < v_min[ln]:
+                        status[ln] = STATUS_SPIN
+                        evl[E_SPIN] = t
+                        if s != 0:
+                            _monitor(t, yl, al, sml, evl)
+                            _lane_monitor(
+                                t, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W],
+                                dp[ln, D_FRONT], dp[ln, D_REAR],
+                            )  # fmt: skip
+                            sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[13]))
+                            sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, 13, ln]))
+                            max_y[ln] = max(max_y[ln], abs(yl[S_Y]))
+                        stop[ln] = True
+                        live[ln] = False
+                        continue
+                    if last:
+                        stop[ln] = True
+            for ln in range(nl):  # the RK4 update of the lanes that took this sub-step
+                if stop[ln]:
+                    continue
+                h6 = hh[ln] / 6.0
+                for i in range(NSTATE):
+                    y[i, ln] = y[i, ln] + h6 * (
+                        ks[0, i, ln] + 2.0 * ks[1, i, ln] + 2.0 * ks[2, i, ln] + ks[3, i, ln]
+                    )
+        anyl = False
+        for ln in range(nl):
+            if live[ln] and status[ln] != STATUS_OK:
+                live[ln] = False
+            anyl = anyl or live[ln]
+        if not anyl:
+            break
+        k += 1
+    for ln in range(nl):
+        sml = summ[ln]
+        while ie[ln] < nenv:
+            env[ln, ie[ln]] = max_y[ln]
+            ie[ln] += 1
+        if sml[K_MIN_W] == np.inf:
+            sml[K_MIN_W] = 0.0
+        sml[K_N_LOOP_FAIL] = cnt[3, ln]
+        sml[K_N_EVAL] = cnt[0, ln]
+        sml[K_SUM_ITER] = cnt[1, ln]
+        sml[K_MAX_ITER] = cnt[2, ln]
+        sml[K_STATUS] = status[ln]
+        sml[K_N_ROWS] = rows[ln]
+        sml[K_MAX_NSUB] = max_nk[ln]
+        sml[K_N_BRAKE_SHORT] = 0.0
+        sml[K_T_DETECT] = math.inf
+        if sml[K_LANE_MAX_OVER] == -np.inf:
+            sml[K_LANE_MAX_OVER] = 0.0
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def run_batch_lanes(
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
+):
+    """:func:`quakedrive.kernel.run_batch` (open loop) on the lane kernel: blocks of LANES
+    cases in parallel (the last block padded: masked lanes, no output); ``hist`` as there."""
+    if p.size != NPARAM:
+        raise ValueError("p must have NPARAM entries (model.pack_parameters)")
+    if dp.shape[0] != scales.size or dp.shape[1] != ND:
+        raise ValueError("dp must be (ncase, ND) (driver.pack.pack_drivers)")
+    pt = to_fixed_tuple(p, NPARAM)
+    ncase = scales.size
+    nblock = (ncase + LANES - 1) // LANES
+    for b in prange(nblock):
+        c0 = b * LANES
+        c1 = min(ncase, c0 + LANES)
+        hb = hist[c0:c1] if history else hist
+        run_block(
+            gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt, history,
+            hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1],
+        )  # fmt: skip
+
+
+def lanes_apply(p: np.ndarray, dp: np.ndarray, bp: np.ndarray) -> bool:
+    """Whether a batch runs on the lane kernel: the open loop (no driver in any row, no
+    braking), no fixed slip ratio, at least one loop iteration."""
+    return (
+        not np.any(dp[:, D_ACTIVE] != 0.0)
+        and not bp[0] < np.inf
+        and p[P_SLIP] == 0.0
+        and p[P_MAXIT] >= 1
+    )
