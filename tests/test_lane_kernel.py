@@ -75,7 +75,8 @@ def _both(motion, **kw):
 
 def test_a_block_mixing_speeds_scales_and_a_spin_out_agrees_with_the_scalar_kernel():
     """One block holds cases with different sub-step counts (standstill to 120 km/h), a
-    spin-out that stops early and a ragged end (27 cases: 3 blocks of 8 and 3 padded lanes)."""
+    spin-out that stops early and a ragged end (27 cases: 3 blocks of 8 and 3 padded lanes);
+    every number equals the scalar kernel's."""
     a, b = _both(
         _mixed_motion(),
         scales=[0.2, 1.0, 3.0],
@@ -83,10 +84,11 @@ def test_a_block_mixing_speeds_scales_and_a_spin_out_agrees_with_the_scalar_kern
         spin_out_beta=0.03,
     )
     assert "spin-out" in set(a["status"]) and "ok" in set(a["status"])
-    assert np.array_equal(a["status"], b["status"])
-    for col, v in a.items():
-        if v.dtype.kind == "f" and col not in COUNTERS:
-            np.testing.assert_allclose(b[col], v, rtol=RTOL, atol=1e-300, err_msg=col)
+    for col, v in a.items():  # the same functions in both kernels: bit for bit
+        if v.dtype.kind == "f":
+            assert np.array_equal(b[col], v, equal_nan=True), col
+        else:
+            assert np.array_equal(b[col], v), col
 
 
 def test_results_do_not_depend_on_the_block():

@@ -48,6 +48,23 @@ def test_atan_within_one_ulp():
     assert np.max(np.abs(out - ref) / np.maximum(np.abs(ref), 1e-300)) <= 2.3e-16
 
 
+@njit(cache=True, error_model="numpy")
+def _atan_scalar_all(x, out):
+    for i in range(x.size):
+        out[i] = V.atan_scalar(x[i])
+
+
+def test_atan_scalar_is_atan_bit_for_bit():
+    """The branchy form (scalar kernel) and the select form (lane kernel) are one function."""
+    x = np.concatenate([np.linspace(-10.0, 10.0, 200_001), np.geomspace(1e-300, 1e300, 20_001)])
+    x = np.concatenate([x, -x, _edges([0.66, 2.414213562373095]), [0.0, np.inf, -np.inf]])
+    a = np.empty_like(x)
+    b = np.empty_like(x)
+    _atan_all(x, a)
+    _atan_scalar_all(x, b)
+    assert np.array_equal(a, b)
+
+
 def test_atan_special_values():
     assert V.atan(0.0) == 0.0
     assert V.atan(math.inf) == math.pi / 2 and V.atan(-math.inf) == -math.pi / 2

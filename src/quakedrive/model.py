@@ -259,11 +259,12 @@ def body_slip(u: float, v: float, u_reg: float = 0.0, lanes=False):
 
     Low-speed regularisation (docs/model.md): |u| is replaced by max(|u|, ``u_reg``) [m/s] in
     both, so that the car at standstill (u = v = 0) has beta = 0, V = u_reg.  With |u| >=
-    ``u_reg`` (always when ``u_reg`` = 0) the results are bit for bit Eq. (19).  ``lanes``:
-    the branch-free arctangent of :mod:`quakedrive.vecmath` (the lane kernel), not libm's.
+    ``u_reg`` (always when ``u_reg`` = 0) the results are bit for bit Eq. (19).  The
+    arctangent is :mod:`quakedrive.vecmath`'s (1 ulp), branch-free with ``lanes`` (the lane
+    kernel), with branches otherwise: the same number either way.
     """
     ub = max(abs(u), u_reg)
-    b = vecmath.atan(v / ub) if lanes else math.atan(v / ub)
+    b = vecmath.atan(v / ub) if lanes else vecmath.atan_scalar(v / ub)
     return b, math.sqrt(ub * ub + v * v)
 
 
@@ -460,10 +461,11 @@ def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, wit
       D'/D = (2 a1 W + a2)/((a1 W + a2) W), BCD'/BCD = (1 - q^2)/((1 + q^2) W), q = W/a4;
     - dFx/dW likewise from Eq. (10) (nonzero only with a slip ratio); dSAT/dW = t dY/dW.
 
-    ``with_slip`` = False is the lane kernel's form: the longitudinal force of a fixed slip
-    ratio left out (Fx = 0, as with ``P_SLIP`` = 0; the lane kernel runs only without one) and
-    the arctangent and sine of :mod:`quakedrive.vecmath` instead of libm's (<= 2 ulp apart), so
-    that no libm call (exp, atan, sin) is left in its vector loop.
+    The arctangent and sine are :mod:`quakedrive.vecmath`'s (1-2 ulp from libm's) in both
+    kernels, so that the scalar and the lane kernel give the same numbers.  ``with_slip`` =
+    False is the lane kernel's form: the longitudinal force of a fixed slip ratio left out
+    (Fx = 0, as with ``P_SLIP`` = 0; the lane kernel runs only without one: no libm call
+    (exp) is left in its vector loop) and the branch-free arctangent.
     """
     if w_n <= 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -477,9 +479,9 @@ def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, wit
     b = p[P_A3] * (2.0 * q) * p[P_INV_CLAT] / (qq * d)
     e = p[P_ELAT]
     bb = b * beta
-    if with_slip:  # libm (the scalar kernel)
-        phi = bb if e == 0.0 else bb - e * (bb - math.atan(bb))
-        sn = math.sin(c * math.atan(phi))
+    if with_slip:  # the scalar kernel: vecmath's arctangent with branches (the same numbers)
+        phi = bb if e == 0.0 else bb - e * (bb - vecmath.atan_scalar(bb))
+        sn = vecmath.sin(c * vecmath.atan_scalar(phi))
     else:  # branch-free, vectorisable (the lane kernel)
         phi = bb if e == 0.0 else bb - e * (bb - vecmath.atan(bb))
         sn = vecmath.sin(c * vecmath.atan(phi))
@@ -813,10 +815,7 @@ def loop_iteration(
             yw22 *= e22
             tw11 *= e11
             tw12 *= e12
-    if with_slip:  # the scalar kernel (libm); the lane kernel: branch-free
-        sd, cd = sin_cos(delta)
-    else:
-        sd, cd = vecmath.sin_cos(delta)
+    sd, cd = vecmath.sin_cos(delta)
     fpx11 = fx11 * cd - fy11 * sd  # body-axis forces, Eq. (11)
     fpy11 = fx11 * sd + fy11 * cd
     fpx12 = fx12 * cd - fy12 * sd
@@ -911,7 +910,7 @@ def evaluate(
     road-wheel steer (:func:`solve_loop`); the driver states' derivatives are returned as 0
     (the kernel computes them, docs/driver.md).
     """
-    sp, cp = sin_cos(psi)
+    sp, cp = vecmath.sin_cos(psi)
     gxl = gx * cp + gy * sp  # ground acceleration in body axes (11a)
     gyl = -gx * sp + gy * cp  # (11b)
     h = cg_height(p[P_H0], z2)  # (16)

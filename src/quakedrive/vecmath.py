@@ -15,6 +15,9 @@ around them becomes packed (ymm/zmm) code.  The algorithms and coefficients are 
   degree-6 polynomials of Cephes in r^2 for sin r and cos r, and the quadrant n mod 4
   selects and signs them.
 
+The scalar kernel uses the same functions (:func:`atan_scalar`: :func:`atan` with branches,
+bit for bit the same numbers), so the scalar and the lane kernel agree exactly.
+
 Measured maximum errors against libm (``tests/test_vecmath.py`` asserts them, on dense grids
 of about 2.7 x 10^6 points plus the edges of every reduction interval): atan 1 ulp (max
 relative error 2.2e-16, |x| from 1e-300 to 1e300); sin 2 ulp and cos 1 ulp where |f| >= 1e-3
@@ -54,6 +57,31 @@ def atan(x: float) -> float:
     t = -1.0 / a if big else ((a - 1.0) / (a + 1.0) if mid else a)
     y0 = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
     lo = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
+    z = t * t
+    num = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
+    den = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
+    r = y0 + (t * (z * num / den) + t + lo)
+    return -r if x < 0.0 else r
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def atan_scalar(x: float) -> float:
+    """:func:`atan` with branches instead of selects: the same operations on the taken path,
+    so bit for bit the same result, but only one reduction is computed (faster in scalar code;
+    the scalar kernel uses it, the lane kernel :func:`atan`)."""
+    a = abs(x)
+    if a > _T3P8:
+        t = -1.0 / a
+        y0 = 0.5 * math.pi
+        lo = _MOREBITS
+    elif a > 0.66:
+        t = (a - 1.0) / (a + 1.0)
+        y0 = 0.25 * math.pi
+        lo = 0.5 * _MOREBITS
+    else:
+        t = a
+        y0 = 0.0
+        lo = 0.0
     z = t * t
     num = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
     den = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
