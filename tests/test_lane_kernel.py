@@ -103,7 +103,7 @@ def test_results_do_not_depend_on_the_block():
             assert one[col][0] == many[col][i], (i, col)
 
 
-def test_the_lane_kernel_runs_the_open_loop_only():
+def test_the_lane_kernel_runs_the_open_loop_and_drivers_not_braking():
     import quakedrive.driver.pack as dpk
     from quakedrive.lanes import lanes_apply
     from quakedrive.model import P_SLIP, pack_parameters
@@ -114,8 +114,7 @@ def test_the_lane_kernel_runs_the_open_loop_only():
     bp = np.array([np.inf, 0.0, 0.0])
     assert lanes_apply(p, dp, bp)
     dp[1, dpk.D_ACTIVE] = 1.0
-    assert not lanes_apply(p, dp, bp)  # a driver
-    dp[1, dpk.D_ACTIVE] = 0.0
+    assert lanes_apply(p, dp, bp)  # a driver runs in lanes
     assert not lanes_apply(p, dp, np.array([1.0, 3.0, 0.0]))  # braking
     p[P_SLIP] = 0.01
     assert not lanes_apply(p, dp, bp)  # a fixed slip ratio (exp in Eq. 10)
@@ -138,3 +137,81 @@ def test_the_lane_evaluation_compiles_to_packed_code():
     f(wk, tuple(pack_parameters(get_vehicle("compact"))))
     packed, scalar = _packed_fraction(next(iter(f.inspect_asm().values())))
     assert packed > 500 and packed > 10 * scalar, (packed, scalar)
+
+
+# -- the driver in lanes ----------------------------------------------------------------------
+def _run_kernels(motion, scales, speeds_kmh, dp):
+    """Both kernels on the same packed cases (``dp`` rows, no braking): summaries, events."""
+    import quakedrive.kernel as K
+    import quakedrive.simulation as S
+    from quakedrive.lanes import run_batch_lanes
+    from quakedrive.model import P_SPIN_BETA, pack_parameters
+    from quakedrive.vehicle import get_vehicle
+
+    p = pack_parameters(get_vehicle("compact"), 1e-10, 20)
+    p[P_SPIN_BETA] = 0.03  # lowered so that the open-loop lane spins out
+    dt, gx, gy, gz = S._check_motion(motion)
+    n = gy.size
+    vg = S._peak_ground_speed(gx, gy, dt)
+    sc = np.asarray(scales, dtype=float)
+    sp = np.asarray(speeds_kmh, dtype=float) / 3.6
+    bp = np.array([np.inf, 0.0, 0.0])
+    hist = np.zeros((1, 1, K.NHIST))
+    out = []
+    for lanes in (False, True):
+        summ, env, ev = (
+            np.zeros((sc.size, K.NSUM)),
+            np.zeros((sc.size, 3)),
+            np.zeros((sc.size, K.NEV)),
+        )
+        env_dt = (n - 1) * dt / 2.0
+        args = (gx, gy, gz, dt, 4, sc, sp, vg, p, env_dt, False, hist, summ, env, ev, dp)
+        (run_batch_lanes(*args) if lanes else K.run_batch(*args, bp))
+        out.append((summ, env, ev))
+    return out
+
+
+def test_driver_blocks_agree_with_the_scalar_kernel_bit_for_bit():
+    """Driver cases in lanes: blocks mixing the open loop and drivers (different delays, so
+    different least sub-step counts and delay-history lengths), drivers that start at
+    different times (detection depends on the scale; one with a warning time), a driver whose
+    delayed read is not finite (a NaN near distance: the stored angles are NaN, the case stops
+    with STATUS_DELAY at its start), a spin-out and a ragged end (13 cases: 8 + 5 padded);
+    every summary number, envelope and event time equals the scalar kernel's."""
+    import quakedrive.driver.pack as dpk
+    import quakedrive.kernel as K
+    from quakedrive.driver.params import get_driver
+    from quakedrive.vehicle import get_vehicle
+
+    m = _mixed_motion()
+    scales = [0.2, 0.6, 1.0, 1.5, 2.0, 3.0, 1.0, 0.5, 1.2, 2.5, 0.8, 1.0, 9.0]
+    speeds = [100.0, 80.0, 60.0, 100.0, 120.0, 90.0, 100.0, 50.0, 70.0, 110.0, 100.0, 30.0, 120.0]
+    veh = get_vehicle("compact")
+    dp = dpk.pack_drivers(get_driver("average"), veh, speeds, 3.5)
+    dp[1] = dpk.pack_drivers(None, veh, [80.0], 3.5)[0]  # open loop inside the block
+    dp[12] = dpk.pack_drivers(None, veh, [120.0], 3.5)[0]  # an open loop that spins out
+    dp[4, dpk.D_TAU] = 0.0  # no delay: the law on the current state
+    dp[6, dpk.D_TAU] = 0.37  # a longer delay: more slots, another least sub-step count
+    dp[7, dpk.D_T_WARN] = 0.02  # an early warning: starts before detection
+    dp[9, dpk.D_NEAR] = np.nan  # the stored angles are NaN: the delayed read is not finite
+    (sa, ea, va), (sb, eb, vb) = _run_kernels(m, scales, speeds, dp)
+    st = sa[:, K.K_STATUS]
+    assert K.STATUS_DELAY in st and K.STATUS_OK in st and K.STATUS_SPIN in st, st
+    assert sa[9, K.K_STATUS] == K.STATUS_DELAY and sa[9, K.K_DELAY_T] == sa[9, K.K_T_START]
+    # the warning came first: the start is the warning's, before detection's + reaction
+    assert sa[7, K.K_T_START] < sa[7, K.K_T_DETECT] + dp[7, dpk.D_REACT]
+    assert np.unique(sa[np.isfinite(sa[:, K.K_T_START]), K.K_T_START]).size >= 3  # starts differ
+    assert np.array_equal(sa, sb, equal_nan=True)
+    assert np.array_equal(ea, eb, equal_nan=True)
+    assert np.array_equal(va, vb, equal_nan=True)
+
+
+def test_a_driver_batch_runs_in_lanes_and_equals_the_scalar_kernel():
+    """simulate_batch with a driver goes to the lane kernel; its table equals the scalar one."""
+    kw = {"scales": [0.3, 1.0, 2.0], "speeds_kmh": [60.0, 100.0, 120.0], "driver": "average"}
+    a, b = _both(_mixed_motion(), **kw)
+    for col, v in a.items():
+        if v.dtype.kind == "f":
+            assert np.array_equal(b[col], v, equal_nan=True), col
+        else:
+            assert np.array_equal(b[col], v), col

@@ -32,8 +32,32 @@ from numba import njit, prange
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from quakedrive import vecmath
+from quakedrive.driver import law
 from quakedrive.driver.braking import STOP_SPEED
-from quakedrive.driver.pack import D_ACTIVE, D_FRONT, D_HALF_W, D_LANE_HALF, D_REAR, D_Y0, ND
+from quakedrive.driver.pack import (
+    D_ACTIVE,
+    D_FAR_T,
+    D_FRONT,
+    D_HALF_W,
+    D_KFAR,
+    D_KINT,
+    D_KNEAR,
+    D_LANE_HALF,
+    D_LEAD,
+    D_NEAR,
+    D_PHIMAX,
+    D_RATEMAX,
+    D_RATIO,
+    D_REACT,
+    D_REAR,
+    D_T_WARN,
+    D_TAU,
+    D_THR_ACC,
+    D_THR_Y,
+    D_TN,
+    D_Y0,
+    ND,
+)
 from quakedrive.kernel import (
     E_LIFT,
     E_LOOP,
@@ -41,6 +65,7 @@ from quakedrive.kernel import (
     E_SIDE,
     E_SLOW,
     E_SPIN,
+    K_DELAY_T,
     K_LANE_MAX_OVER,
     K_MAX_ITER,
     K_MAX_NSUB,
@@ -54,16 +79,20 @@ from quakedrive.kernel import (
     K_STATUS,
     K_SUM_ITER,
     K_T_DETECT,
+    K_T_START,
     K_T_STOP,
     NSUB_MAX,
+    STATUS_DELAY,
     STATUS_FAILED,
     STATUS_OK,
     STATUS_SPIN,
     STATUS_UNSTABLE,
+    _delay_read,
     _init_summary,
     _lane_monitor,
     _monitor,
     _write_row,
+    delay_slots,
     substeps_of,
 )
 from quakedrive.model import (
@@ -115,6 +144,8 @@ from quakedrive.model import (
     P_SLIP,
     P_SPIN_BETA,
     P_U_REG,
+    S_DSW,
+    S_DZ,
     S_PHI,
     S_PHID,
     S_PSI,
@@ -142,7 +173,15 @@ from quakedrive.numba_cache import drop_stale_cache
 
 drop_stale_cache(
     __file__,
-    ("kernel.py", "model.py", "tyre.py", "vecmath.py", "driver/pack.py", "driver/braking.py"),
+    (
+        "kernel.py",
+        "model.py",
+        "tyre.py",
+        "vecmath.py",
+        "driver/law.py",
+        "driver/pack.py",
+        "driver/braking.py",
+    ),
 )
 
 #: cases per block (the SIMD width is the compiler's: 4 doubles in a ymm register here)
@@ -162,7 +201,8 @@ R_DS = R_AUX + NAUX
 R_ACT = R_DS + NSTATE
 R_Q = R_ACT + 1
 R_C = R_Q + NQ
-NW = R_C + NC
+R_DD = R_C + NC  # the driver's road-wheel steer delta_d [rad] of the stage (0: no driver)
+NW = R_DD + 1
 
 
 @njit(cache=True, error_model="numpy")
@@ -235,7 +275,7 @@ def eval_lanes(wk, p) -> None:
             gxl,
             gyl,
             wsus,
-            0.0,
+            wk[(R_DD) * LANES + ln],
             0.0,
             wk[(R_AUX + A_DELTA_NEXT) * LANES + ln],
             wk[(R_AUX + A_ALT_NEXT) * LANES + ln],
@@ -326,7 +366,7 @@ def eval_lanes(wk, p) -> None:
                 wk[(R_C + 9) * LANES + ln],
                 wk[(R_C + 10) * LANES + ln],
                 wk[(R_C + 11) * LANES + ln],
-                0.0,
+                wk[(R_DD) * LANES + ln],
                 0.0,
                 wk[(R_Q + 0) * LANES + ln],
                 wk[(R_Q + 1) * LANES + ln],
@@ -519,6 +559,71 @@ def eval_lanes(wk, p) -> None:
 
 
 @njit(cache=True, error_model="numpy")
+def _driver_lane(
+    ln, stage, t, ts, eps_t, y, yt, dso, aux, ks, dpl, sml, rtl, rvl, nslot, nw, ic, t_last,
+    spacing, tol_r, t_detect, t_go, started, lat,
+):  # fmt: skip
+    """The driver of lane ``ln`` after an evaluation at stage ``stage`` (time ``ts``; ``t``
+    the sub-step start): :func:`quakedrive.kernel.run_case`'s driver code, statement for
+    statement (the delay-history sample and detection at stage 0, the start, the law's
+    derivatives into ``ks[stage, S_DZ/S_DSW, ln]``).  False: a delay read outside the
+    stored window (the caller stops the lane with STATUS_DELAY)."""
+    d_near = dpl[D_NEAR]
+    t_far = dpl[D_FAR_T]
+    tau = dpl[D_TAU]
+    if stage == 0:
+        if nw[ln] == 0 or t - t_last[ln] >= spacing[ln] - tol_r[ln]:
+            sn = nw[ln] % nslot[ln]
+            rtl[sn] = t
+            an, af = law.near_far_angles(y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far)
+            bn, bf = law.near_far_rates(
+                y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln], dso[S_U, ln], d_near, t_far
+            )
+            rvl[sn, 0] = an
+            rvl[sn, 1] = bn
+            rvl[sn, 2] = af
+            rvl[sn, 3] = bf
+            nw[ln] += 1
+            t_last[ln] = t
+        if not started[ln]:  # detection (D8) and the start (D9)
+            t_detect[ln] = law.detect(
+                t, aux[A_ATR, ln], y[S_Y, ln], dpl[D_THR_ACC], dpl[D_THR_Y], t_detect[ln]
+            )
+            if t_detect[ln] < math.inf:
+                t_go[ln] = law.start_time(t_detect[ln], dpl[D_T_WARN], dpl[D_REACT])
+    if not (started[ln] or (stage == 0 and t >= t_go[ln] - eps_t)):
+        return True
+    if tau > 0.0:
+        n = nslot[ln]
+        thn, rn, thf, rf, icn = _delay_read(rtl[:n], rvl[:n], nw[ln], ic[ln], ts - tau, tol_r[ln])
+        ic[ln] = icn
+    else:
+        thn, thf = law.near_far_angles(yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far)
+        rn, rf = law.near_far_rates(
+            yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln], dso[S_U, ln], d_near, t_far
+        )
+    if not started[ln]:  # latch the law at t0 (D3)
+        started[ln] = True
+        sml[K_T_START] = t
+        lat[0, ln] = thn
+        lat[1, ln] = thf
+        lat[2, ln] = y[S_DSW, ln]
+    k_far = dpl[D_KFAR]
+    k_near = dpl[D_KNEAR]
+    k_int = dpl[D_KINT]
+    phi_max = dpl[D_PHIMAX]
+    phi = law.two_point_command(
+        thn, thf, yt[S_DZ, ln], lat[0, ln], lat[1, ln], lat[2, ln], k_far, k_near, k_int
+    )
+    if dpl[D_LEAD] != 0.0:
+        phi += law.lead_term(rn, rf, thn, k_far, k_near, k_int, dpl[D_LEAD])
+    phi = law.limit_angle(phi, phi_max)
+    ks[stage, S_DZ, ln] = law.integrator_rate(thn, phi, phi_max, k_int)
+    ks[stage, S_DSW, ln] = law.neuromuscular_rate(phi, yt[S_DSW, ln], dpl[D_TN], dpl[D_RATEMAX])
+    return math.isfinite(thn + thf + rn + rf)
+
+
+@njit(cache=True, error_model="numpy")
 def run_block(
     gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
 ):
@@ -564,15 +669,42 @@ def run_block(
     u_reg = p[P_U_REG]
     half_d = 0.5 * p[P_D]
     eps_t = 1e-9 * dt
+    # the driver of each lane (run_case's): its least sub-steps, delay history and latches
+    dd = wk[R_DD * LANES : (R_DD + 1) * LANES]
+    drv = np.zeros(LANES, dtype=np.bool_)
+    nsl = np.full(LANES, nsub, dtype=np.int64)
+    inv_ratio = np.zeros(LANES)
+    t_go = np.full(LANES, math.inf)
+    nslot = np.ones(LANES, dtype=np.int64)
+    spacing = np.zeros(LANES)
+    tol_r = np.zeros(LANES)
+    nw = np.zeros(LANES, dtype=np.int64)
+    ic = np.zeros(LANES, dtype=np.int64)
+    t_last = np.zeros(LANES)
+    t_detect = np.full(LANES, math.inf)
+    started = np.zeros(LANES, dtype=np.bool_)
+    lat = np.zeros((3, LANES))  # theta_near, theta_far, delta_sw latched at the start (D3)
     for ln in range(nl):
         _init_summary(summ[ln], ev[ln], env[ln])
         y[S_U, ln] = speeds[ln]
         y[S_Y, ln] = dp[ln, D_Y0]
         v_min[ln] = min(f_min * speeds[ln], speeds[ln] - abs(scales[ln]) * vg_peak)
         live[ln] = True
-        nk[ln] = nsub
-        hh[ln] = dt / nsub
-        max_nk[ln] = nsub
+        drv[ln] = dp[ln, D_ACTIVE] != 0.0
+        if drv[ln]:
+            inv_ratio[ln] = 1.0 / dp[ln, D_RATIO]
+            t_go[ln] = dp[ln, D_T_WARN] + dp[ln, D_REACT]
+            if dp[ln, D_TAU] > 0.0:
+                nsl[ln] = max(nsub, int(math.ceil(2.0 * dt / dp[ln, D_TAU] - 1e-9)))
+        spacing[ln] = dt / nsl[ln]
+        if drv[ln]:
+            nslot[ln] = delay_slots(dp[ln, D_TAU], spacing[ln])
+        tol_r[ln] = 1e-9 * spacing[ln]
+        nk[ln] = nsl[ln]
+        hh[ln] = dt / nsl[ln]
+        max_nk[ln] = nsl[ln]
+    rt = np.zeros((LANES, nslot.max()))  # each lane's delay history (kernel._delay_read)
+    rv = np.zeros((LANES, nslot.max(), 4))
     k = 0
     while k < n:
         last = k == n - 1
@@ -584,7 +716,7 @@ def run_block(
             if not last:
                 nk_new = substeps_of(
                     y[S_U, ln], y[S_V, ln], y[S_R, ln], aux[A_W, ln], aux[A_W + 1, ln],
-                    aux[A_W + 2, ln], aux[A_W + 3, ln], nsub, dt, p,
+                    aux[A_W + 2, ln], aux[A_W + 3, ln], nsl[ln], dt, p,
                 )  # fmt: skip
                 if nk_new > NSUB_MAX:
                     status[ln] = STATUS_UNSTABLE
@@ -649,6 +781,7 @@ def run_block(
                         aux[A_ALT_NEXT, ln] = 2.0 * aux[A_ALT_NEXT, ln] - w1[1, ln]
                         aux[A_ATR_NEXT, ln] = 2.0 * aux[A_ATR_NEXT, ln] - w1[2, ln]
                     gxs[ln] = g0[0, ln] + dg[0, ln] * f
+                    dd[ln] = yt[S_DSW, ln] * inv_ratio[ln]
                     gys[ln] = g0[1, ln] + dg[1, ln] * f
                     gzs[ln] = g0[2, ln] + dg[2, ln] * f
                 if act.sum() == 0.0:  # every lane is past its sub-steps or stopped
@@ -667,6 +800,16 @@ def run_block(
                         ts = t + h
                     for i in range(NSTATE):
                         ks[stage, i, ln] = dso[i, ln]
+                    if drv[ln] and not _driver_lane(
+                        ln, stage, t, ts, eps_t, y, yt, dso, aux, ks, dp[ln], summ[ln], rt[ln],
+                        rv[ln], nslot, nw, ic, t_last, spacing, tol_r, t_detect, t_go, started,
+                        lat,
+                    ):  # fmt: skip
+                        status[ln] = STATUS_DELAY  # outside the stored window: never a guess
+                        summ[ln, K_DELAY_T] = ts
+                        stop[ln] = True
+                        live[ln] = False
+                        continue
                     evl = ev[ln]
                     if aux[A_CONV, ln] == 0.0:
                         cnt[3, ln] += 1.0
@@ -783,7 +926,7 @@ def run_block(
         sml[K_N_ROWS] = rows[ln]
         sml[K_MAX_NSUB] = max_nk[ln]
         sml[K_N_BRAKE_SHORT] = 0.0
-        sml[K_T_DETECT] = math.inf
+        sml[K_T_DETECT] = t_detect[ln]
         if sml[K_LANE_MAX_OVER] == -np.inf:
             sml[K_LANE_MAX_OVER] = 0.0
 
@@ -812,11 +955,7 @@ def run_batch_lanes(
 
 
 def lanes_apply(p: np.ndarray, dp: np.ndarray, bp: np.ndarray) -> bool:
-    """Whether a batch runs on the lane kernel: the open loop (no driver in any row, no
-    braking), no fixed slip ratio, at least one loop iteration."""
-    return (
-        not np.any(dp[:, D_ACTIVE] != 0.0)
-        and not bp[0] < np.inf
-        and p[P_SLIP] == 0.0
-        and p[P_MAXIT] >= 1
-    )
+    """Whether a batch runs on the lane kernel: the open loop or a driver (any rows), no
+    braking, no fixed slip ratio, at least one loop iteration.  ``dp`` is not needed (every
+    driver runs in lanes) but kept in the signature for the callers."""
+    return not bp[0] < np.inf and p[P_SLIP] == 0.0 and p[P_MAXIT] >= 1
