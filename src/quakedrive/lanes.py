@@ -559,71 +559,6 @@ def eval_lanes(wk, p) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def _driver_lane(
-    ln, stage, t, ts, eps_t, y, yt, dso, aux, ks, dpl, sml, rtl, rvl, nslot, nw, ic, t_last,
-    spacing, tol_r, t_detect, t_go, started, lat,
-):  # fmt: skip
-    """The driver of lane ``ln`` after an evaluation at stage ``stage`` (time ``ts``; ``t``
-    the sub-step start): :func:`quakedrive.kernel.run_case`'s driver code, statement for
-    statement (the delay-history sample and detection at stage 0, the start, the law's
-    derivatives into ``ks[stage, S_DZ/S_DSW, ln]``).  False: a delay read outside the
-    stored window (the caller stops the lane with STATUS_DELAY)."""
-    d_near = dpl[D_NEAR]
-    t_far = dpl[D_FAR_T]
-    tau = dpl[D_TAU]
-    if stage == 0:
-        if nw[ln] == 0 or t - t_last[ln] >= spacing[ln] - tol_r[ln]:
-            sn = nw[ln] % nslot[ln]
-            rtl[sn] = t
-            an, af = law.near_far_angles(y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far)
-            bn, bf = law.near_far_rates(
-                y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln], dso[S_U, ln], d_near, t_far
-            )
-            rvl[sn, 0] = an
-            rvl[sn, 1] = bn
-            rvl[sn, 2] = af
-            rvl[sn, 3] = bf
-            nw[ln] += 1
-            t_last[ln] = t
-        if not started[ln]:  # detection (D8) and the start (D9)
-            t_detect[ln] = law.detect(
-                t, aux[A_ATR, ln], y[S_Y, ln], dpl[D_THR_ACC], dpl[D_THR_Y], t_detect[ln]
-            )
-            if t_detect[ln] < math.inf:
-                t_go[ln] = law.start_time(t_detect[ln], dpl[D_T_WARN], dpl[D_REACT])
-    if not (started[ln] or (stage == 0 and t >= t_go[ln] - eps_t)):
-        return True
-    if tau > 0.0:
-        n = nslot[ln]
-        thn, rn, thf, rf, icn = _delay_read(rtl[:n], rvl[:n], nw[ln], ic[ln], ts - tau, tol_r[ln])
-        ic[ln] = icn
-    else:
-        thn, thf = law.near_far_angles(yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far)
-        rn, rf = law.near_far_rates(
-            yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln], dso[S_U, ln], d_near, t_far
-        )
-    if not started[ln]:  # latch the law at t0 (D3)
-        started[ln] = True
-        sml[K_T_START] = t
-        lat[0, ln] = thn
-        lat[1, ln] = thf
-        lat[2, ln] = y[S_DSW, ln]
-    k_far = dpl[D_KFAR]
-    k_near = dpl[D_KNEAR]
-    k_int = dpl[D_KINT]
-    phi_max = dpl[D_PHIMAX]
-    phi = law.two_point_command(
-        thn, thf, yt[S_DZ, ln], lat[0, ln], lat[1, ln], lat[2, ln], k_far, k_near, k_int
-    )
-    if dpl[D_LEAD] != 0.0:
-        phi += law.lead_term(rn, rf, thn, k_far, k_near, k_int, dpl[D_LEAD])
-    phi = law.limit_angle(phi, phi_max)
-    ks[stage, S_DZ, ln] = law.integrator_rate(thn, phi, phi_max, k_int)
-    ks[stage, S_DSW, ln] = law.neuromuscular_rate(phi, yt[S_DSW, ln], dpl[D_TN], dpl[D_RATEMAX])
-    return math.isfinite(thn + thf + rn + rf)
-
-
-@njit(cache=True, error_model="numpy")
 def run_block(
     gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
 ):
@@ -800,16 +735,83 @@ def run_block(
                         ts = t + h
                     for i in range(NSTATE):
                         ks[stage, i, ln] = dso[i, ln]
-                    if drv[ln] and not _driver_lane(
-                        ln, stage, t, ts, eps_t, y, yt, dso, aux, ks, dp[ln], summ[ln], rt[ln],
-                        rv[ln], nslot, nw, ic, t_last, spacing, tol_r, t_detect, t_go, started,
-                        lat,
-                    ):  # fmt: skip
-                        status[ln] = STATUS_DELAY  # outside the stored window: never a guess
-                        summ[ln, K_DELAY_T] = ts
-                        stop[ln] = True
-                        live[ln] = False
-                        continue
+                    if drv[ln]:  # run_case's driver code, statement for statement
+                        d_near = dp[ln, D_NEAR]
+                        t_far = dp[ln, D_FAR_T]
+                        tau = dp[ln, D_TAU]
+                        if stage == 0:
+                            # a delay-history sample: the angles and their exact rates at t
+                            if nw[ln] == 0 or t - t_last[ln] >= spacing[ln] - tol_r[ln]:
+                                sn = nw[ln] % nslot[ln]
+                                rt[ln, sn] = t
+                                an, af = law.near_far_angles(
+                                    y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far
+                                )
+                                bn, bf = law.near_far_rates(
+                                    y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln],
+                                    dso[S_U, ln], d_near, t_far,
+                                )  # fmt: skip
+                                rv[ln, sn, 0] = an
+                                rv[ln, sn, 1] = bn
+                                rv[ln, sn, 2] = af
+                                rv[ln, sn, 3] = bf
+                                nw[ln] += 1
+                                t_last[ln] = t
+                            if not started[ln]:  # detection (D8) and the start (D9)
+                                t_detect[ln] = law.detect(
+                                    t, aux[A_ATR, ln], y[S_Y, ln], dp[ln, D_THR_ACC],
+                                    dp[ln, D_THR_Y], t_detect[ln],
+                                )  # fmt: skip
+                                if t_detect[ln] < math.inf:
+                                    t_go[ln] = law.start_time(
+                                        t_detect[ln], dp[ln, D_T_WARN], dp[ln, D_REACT]
+                                    )
+                        if started[ln] or (stage == 0 and t >= t_go[ln] - eps_t):
+                            # the perceived angles and rates at ts - tau (tau = 0: now)
+                            if tau > 0.0:
+                                nsl_ = nslot[ln]
+                                thn, rn, thf, rf, icn = _delay_read(
+                                    rt[ln, :nsl_], rv[ln, :nsl_], nw[ln], ic[ln], ts - tau,
+                                    tol_r[ln],
+                                )  # fmt: skip
+                                ic[ln] = icn
+                            else:
+                                thn, thf = law.near_far_angles(
+                                    yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far
+                                )
+                                rn, rf = law.near_far_rates(
+                                    yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln],
+                                    dso[S_U, ln], d_near, t_far,
+                                )  # fmt: skip
+                            if not started[ln]:  # latch the law at t0 (D3)
+                                started[ln] = True
+                                summ[ln, K_T_START] = t
+                                lat[0, ln] = thn
+                                lat[1, ln] = thf
+                                lat[2, ln] = y[S_DSW, ln]
+                            k_far = dp[ln, D_KFAR]
+                            k_near = dp[ln, D_KNEAR]
+                            k_int = dp[ln, D_KINT]
+                            phi_max = dp[ln, D_PHIMAX]
+                            phi = law.two_point_command(
+                                thn, thf, yt[S_DZ, ln], lat[0, ln], lat[1, ln], lat[2, ln],
+                                k_far, k_near, k_int,
+                            )  # fmt: skip
+                            if dp[ln, D_LEAD] != 0.0:
+                                phi += law.lead_term(
+                                    rn, rf, thn, k_far, k_near, k_int, dp[ln, D_LEAD]
+                                )
+                            phi = law.limit_angle(phi, phi_max)
+                            ks[stage, S_DZ, ln] = law.integrator_rate(thn, phi, phi_max, k_int)
+                            ks[stage, S_DSW, ln] = law.neuromuscular_rate(
+                                phi, yt[S_DSW, ln], dp[ln, D_TN], dp[ln, D_RATEMAX]
+                            )
+                            if not math.isfinite(thn + thf + rn + rf):
+                                status[ln] = STATUS_DELAY  # outside the stored window: no guess
+                                summ[ln, K_DELAY_T] = ts
+                                stop[ln] = True
+                                live[ln] = False
+                                continue
                     evl = ev[ln]
                     if aux[A_CONV, ln] == 0.0:
                         cnt[3, ln] += 1.0
