@@ -18,9 +18,12 @@ scalar code after each evaluation, with the scalar kernel's functions (``_monito
 ``_lane_monitor``).  Lanes that have stopped (spin-out, failure) and the padding of a last
 block are masked and write nothing.
 
-Scope: the open loop (dynamic or quasi-static roll, any speed; summaries and histories) with
-the paper's tyre (no fixed slip ratio, whose longitudinal Magic Formula calls exp); cases with
-a driver, braking or a slip ratio run on the scalar kernel (:func:`lanes_apply`).
+Scope: the open loop and the steering driver (dynamic or quasi-static roll, any speed;
+summaries and histories) with the paper's tyre (no fixed slip ratio, whose longitudinal Magic
+Formula calls exp).  The driver's steer enters the vectorised loop; its bookkeeping (delay
+history, detection, start, law) runs per lane after each evaluation, ``run_case``'s code with
+its functions, each lane with its own delay-history slots and least sub-step count.  Braking
+and a slip ratio run on the scalar kernel (:func:`lanes_apply`).
 """
 
 from __future__ import annotations
@@ -562,9 +565,10 @@ def eval_lanes(wk, p) -> None:
 def run_block(
     gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
 ):
-    """Integrate up to LANES cases (open loop) together; :func:`quakedrive.kernel.run_case`
-    for each of them (same arguments per case; ``scales``, ``speeds``, ``summ``, ``env``,
-    ``ev``, ``dp`` and, in history mode, ``hist`` hold the block's cases, at most LANES)."""
+    """Integrate up to LANES cases (open loop or driver, no braking) together;
+    :func:`quakedrive.kernel.run_case` for each of them (same arguments per case; ``scales``,
+    ``speeds``, ``summ``, ``env``, ``ev``, ``dp`` and, in history mode, ``hist`` hold the
+    block's cases, at most LANES)."""
     n = gx.size
     nenv = env.shape[1]
     nl = scales.size
@@ -937,7 +941,7 @@ def run_block(
 def run_batch_lanes(
     gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
 ):
-    """:func:`quakedrive.kernel.run_batch` (open loop) on the lane kernel: blocks of LANES
+    """:func:`quakedrive.kernel.run_batch` (no braking) on the lane kernel: blocks of LANES
     cases in parallel (the last block padded: masked lanes, no output); ``hist`` as there."""
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
