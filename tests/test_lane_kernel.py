@@ -1,0 +1,217 @@
+"""Agreement of the kernel with the summaries frozen from the scalar kernel of main at 57db69c
+(tests/lane_cases.py), before the vectorisable transcendental functions and the lane kernel:
+every scenario (open loop, dynamic roll, driver, braking, low speed, spin-out, lift-off, the
+real Kobe record) within 1e-9 relative, the same status and events, event times to the step."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import lane_cases as L  # noqa: E402
+
+RTOL = 1e-9
+#: counters of the run, not results: the iteration counts of the loop may differ by one
+#: where an iterate lands within an ulp of the tolerance (the functions differ by 1-2 ulp)
+COUNTERS = {"mean_loop_iterations", "max_loop_iterations", "rhs_evaluations"}
+
+
+@pytest.fixture(scope="module")
+def reference():
+    with np.load(L.REFERENCE) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _compare(name, df, reference):
+    got = L.table(df)
+    for col, v in got.items():
+        want = reference[f"{name}|{col}"]
+        where = f"{name}: {col}"
+        if v.dtype.kind == "f" and col not in COUNTERS:
+            np.testing.assert_allclose(v, want, rtol=RTOL, atol=1e-300, err_msg=where)
+        elif col == "events":
+            for a, b in zip(v, want, strict=True):
+                ea, eb = json.loads(a), json.loads(b)
+                assert [(e["type"], e.get("tyre")) for e in ea] == [
+                    (e["type"], e.get("tyre")) for e in eb
+                ], where
+                ta = np.array([e["time_s"] for e in ea], dtype=float)
+                tb = np.array([e["time_s"] for e in eb], dtype=float)
+                np.testing.assert_allclose(ta, tb, rtol=RTOL, atol=1e-12, err_msg=where)
+        elif col not in COUNTERS:
+            assert np.array_equal(v, want), where
+
+
+@pytest.mark.parametrize("name", list(L.scenarios()))
+def test_summaries_agree_with_the_frozen_scalar_kernel(name, reference):
+    _compare(name, L.scenarios()[name](), reference)
+
+
+@pytest.mark.parametrize("name", ["kobe_open_loop", "kobe_driver"])
+def test_summaries_agree_on_the_real_kobe_record(name, records_dir, reference):
+    _compare(name, L.kobe_scenarios(records_dir)[name](), reference)
+
+
+# -- the lane kernel against the scalar kernel, case by case ---------------------------------
+def _mixed_motion():
+    return L._quake(pga=600.0, duration_scale=0.3)
+
+
+def _both(motion, **kw):
+    import quakedrive.simulation as S
+
+    S.USE_LANES = False
+    try:
+        a = L.table(S.simulate_batch(motion, **kw))
+    finally:
+        S.USE_LANES = True
+    return a, L.table(S.simulate_batch(motion, **kw))
+
+
+def test_a_block_mixing_speeds_scales_and_a_spin_out_agrees_with_the_scalar_kernel():
+    """One block holds cases with different sub-step counts (standstill to 120 km/h), a
+    spin-out that stops early and a ragged end (27 cases: 3 blocks of 8 and 3 padded lanes);
+    every number equals the scalar kernel's."""
+    a, b = _both(
+        _mixed_motion(),
+        scales=[0.2, 1.0, 3.0],
+        speeds_kmh=[0.0, 3.0, 10.0, 40.0, 60.0, 80.0, 100.0, 110.0, 120.0],
+        spin_out_beta=0.03,
+    )
+    assert "spin-out" in set(a["status"]) and "ok" in set(a["status"])
+    for col, v in a.items():  # the same functions in both kernels: bit for bit
+        if v.dtype.kind == "f":
+            assert np.array_equal(b[col], v, equal_nan=True), col
+        else:
+            assert np.array_equal(b[col], v), col
+
+
+def test_results_do_not_depend_on_the_block():
+    """A case alone (seven padded lanes) and the same case in a full block: bit for bit."""
+    import quakedrive.simulation as S
+
+    m = _mixed_motion()
+    many = S.simulate_batch(m, scales=np.linspace(0.1, 2.0, 10), speeds_kmh=[5.0, 100.0])
+    for i in (0, 7, 13, 19):
+        one = S.simulate_batch(m, scales=[many.scale[i]], speeds_kmh=[many.speed_kmh[i]])
+        for col in ("max_yaw_rate_rad_s", "max_lateral_displacement_m", "rhs_evaluations"):
+            assert one[col][0] == many[col][i], (i, col)
+
+
+def test_the_lane_kernel_runs_the_open_loop_and_drivers_not_braking():
+    import quakedrive.driver.pack as dpk
+    from quakedrive.lanes import lanes_apply
+    from quakedrive.model import P_SLIP, pack_parameters
+    from quakedrive.vehicle import get_vehicle
+
+    p = pack_parameters(get_vehicle("compact"))
+    dp = np.zeros((3, dpk.ND))
+    bp = np.array([np.inf, 0.0, 0.0])
+    assert lanes_apply(p, dp, bp)
+    dp[1, dpk.D_ACTIVE] = 1.0
+    assert lanes_apply(p, dp, bp)  # a driver runs in lanes
+    assert not lanes_apply(p, dp, np.array([1.0, 3.0, 0.0]))  # braking
+    p[P_SLIP] = 0.01
+    assert not lanes_apply(p, dp, bp)  # a fixed slip ratio (exp in Eq. 10)
+
+
+def test_the_lane_evaluation_compiles_to_packed_code():
+    """The vector loops of eval_lanes are vectorised: packed double arithmetic dominates
+    (compiled here without the cache: numba inspects only what it compiled itself)."""
+    from numba import njit
+
+    import quakedrive.lanes as LN
+    from quakedrive.model import pack_parameters
+    from quakedrive.vehicle import get_vehicle
+    from test_vecmath import _packed_fraction
+
+    f = njit(error_model="numpy")(LN.eval_lanes.py_func)
+    wk = np.zeros(LN.NW * LN.LANES)
+    wk[LN.R_YT * LN.LANES : (LN.R_YT + 1) * LN.LANES] = 27.0
+    wk[LN.R_ACT * LN.LANES : (LN.R_ACT + 1) * LN.LANES] = 1.0
+    f(wk, tuple(pack_parameters(get_vehicle("compact"))))
+    packed, scalar = _packed_fraction(next(iter(f.inspect_asm().values())))
+    assert packed > 500 and packed > 10 * scalar, (packed, scalar)
+
+
+# -- the driver in lanes ----------------------------------------------------------------------
+def _run_kernels(motion, scales, speeds_kmh, dp):
+    """Both kernels on the same packed cases (``dp`` rows, no braking): summaries, events."""
+    import quakedrive.kernel as K
+    import quakedrive.simulation as S
+    from quakedrive.lanes import run_batch_lanes
+    from quakedrive.model import P_SPIN_BETA, pack_parameters
+    from quakedrive.vehicle import get_vehicle
+
+    p = pack_parameters(get_vehicle("compact"), 1e-10, 20)
+    p[P_SPIN_BETA] = 0.03  # lowered so that the open-loop lane spins out
+    dt, gx, gy, gz = S._check_motion(motion)
+    n = gy.size
+    vg = S._peak_ground_speed(gx, gy, dt)
+    sc = np.asarray(scales, dtype=float)
+    sp = np.asarray(speeds_kmh, dtype=float) / 3.6
+    bp = np.array([np.inf, 0.0, 0.0])
+    hist = np.zeros((1, 1, K.NHIST))
+    out = []
+    for lanes in (False, True):
+        summ, env, ev = (
+            np.zeros((sc.size, K.NSUM)),
+            np.zeros((sc.size, 3)),
+            np.zeros((sc.size, K.NEV)),
+        )
+        env_dt = (n - 1) * dt / 2.0
+        args = (gx, gy, gz, dt, 4, sc, sp, vg, p, env_dt, False, hist, summ, env, ev, dp)
+        (run_batch_lanes(*args) if lanes else K.run_batch(*args, bp))
+        out.append((summ, env, ev))
+    return out
+
+
+def test_driver_blocks_agree_with_the_scalar_kernel_bit_for_bit():
+    """Driver cases in lanes: blocks mixing the open loop and drivers (different delays, so
+    different least sub-step counts and delay-history lengths), drivers that start at
+    different times (detection depends on the scale; one with a warning time), a driver whose
+    delayed read is not finite (a NaN near distance: the stored angles are NaN, the case stops
+    with STATUS_DELAY at its start), a spin-out and a ragged end (13 cases: 8 + 5 padded);
+    every summary number, envelope and event time equals the scalar kernel's."""
+    import quakedrive.driver.pack as dpk
+    import quakedrive.kernel as K
+    from quakedrive.driver.params import get_driver
+    from quakedrive.vehicle import get_vehicle
+
+    m = _mixed_motion()
+    scales = [0.2, 0.6, 1.0, 1.5, 2.0, 3.0, 1.0, 0.5, 1.2, 2.5, 0.8, 1.0, 9.0]
+    speeds = [100.0, 80.0, 60.0, 100.0, 120.0, 90.0, 100.0, 50.0, 70.0, 110.0, 100.0, 30.0, 120.0]
+    veh = get_vehicle("compact")
+    dp = dpk.pack_drivers(get_driver("average"), veh, speeds, 3.5)
+    dp[1] = dpk.pack_drivers(None, veh, [80.0], 3.5)[0]  # open loop inside the block
+    dp[12] = dpk.pack_drivers(None, veh, [120.0], 3.5)[0]  # an open loop that spins out
+    dp[4, dpk.D_TAU] = 0.0  # no delay: the law on the current state
+    dp[6, dpk.D_TAU] = 0.37  # a longer delay: more slots, another least sub-step count
+    dp[7, dpk.D_T_WARN] = 0.02  # an early warning: starts before detection
+    dp[9, dpk.D_NEAR] = np.nan  # the stored angles are NaN: the delayed read is not finite
+    (sa, ea, va), (sb, eb, vb) = _run_kernels(m, scales, speeds, dp)
+    st = sa[:, K.K_STATUS]
+    assert K.STATUS_DELAY in st and K.STATUS_OK in st and K.STATUS_SPIN in st, st
+    assert sa[9, K.K_STATUS] == K.STATUS_DELAY and sa[9, K.K_DELAY_T] == sa[9, K.K_T_START]
+    # the warning came first: the start is the warning's, before detection's + reaction
+    assert sa[7, K.K_T_START] < sa[7, K.K_T_DETECT] + dp[7, dpk.D_REACT]
+    assert np.unique(sa[np.isfinite(sa[:, K.K_T_START]), K.K_T_START]).size >= 3  # starts differ
+    assert np.array_equal(sa, sb, equal_nan=True)
+    assert np.array_equal(ea, eb, equal_nan=True)
+    assert np.array_equal(va, vb, equal_nan=True)
+
+
+def test_a_driver_batch_runs_in_lanes_and_equals_the_scalar_kernel():
+    """simulate_batch with a driver goes to the lane kernel; its table equals the scalar one."""
+    kw = {"scales": [0.3, 1.0, 2.0], "speeds_kmh": [60.0, 100.0, 120.0], "driver": "average"}
+    a, b = _both(_mixed_motion(), **kw)
+    for col, v in a.items():
+        if v.dtype.kind == "f":
+            assert np.array_equal(b[col], v, equal_nan=True), col
+        else:
+            assert np.array_equal(b[col], v), col
