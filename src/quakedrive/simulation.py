@@ -125,6 +125,11 @@ def _scales(scales) -> np.ndarray:
 #: run the open loop on the lane kernel (False: the scalar kernel for everything;
 #: the benchmark and the agreement tests switch it)
 USE_LANES = True
+#: fewest cases for the lane kernel: a block of LANES = 8 costs about the same however many of
+#: its lanes are active (one case alone: ~5,600 ns per case-step against the scalar kernel's
+#: ~1,970; four: ~1,600), and both kernels give the same numbers bit for bit
+#: (tests/test_lane_kernel.py), so fewer cases run on the scalar kernel
+MIN_LANE_CASES = 4
 
 
 def _run(
@@ -148,7 +153,7 @@ def _run(
     speeds = speeds_kmh / 3.6
     dp = pack_drivers(drv, veh, speeds_kmh, LANE_WIDTH_M, warning_time_s=t_warn)
     chunk = ncase if progress is None else max(1, min(ncase, 256))
-    lanes = USE_LANES and lanes_apply(p, dp, bp)
+    lanes = USE_LANES and ncase >= MIN_LANE_CASES and lanes_apply(p, dp, bp)
     for i0 in range(0, ncase, chunk):
         i1 = min(ncase, i0 + chunk)
         h = hist[i0:i1] if history else hist
