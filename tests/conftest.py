@@ -16,6 +16,37 @@ ROOT = Path(__file__).resolve().parents[1]
 RECORDS = Path(os.environ.get("QUAKEDRIVE_RECORDS", ROOT.parent / "shared" / "records"))
 
 
+#: compiles the scalar kernel (kernel.run_batch): one case with the lane kernel switched off
+_SCALAR_WARMUP = """
+import numpy as np
+from quakedrive import simulation as S
+from quakedrive.motion import RoadMotion
+S.USE_LANES = False
+a = np.zeros(64)
+a[8] = 1.0
+S.simulate_batch(RoadMotion(0.01, a, a, a), scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
+"""
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """On a cold numba cache (a fresh clone), compile both kernels before the first test, in
+    two child processes at once (one per core), so that no test -- nor each Dask worker of a
+    sweep test -- compiles them again; on a warm cache nothing runs."""
+    from quakedrive import kernel, lanes
+    from quakedrive.numba_cache import CompileAhead, is_cached
+    from quakedrive.studies.paper import _KERNEL_WARMUP
+
+    jobs = []
+    if not is_cached(lanes.run_batch_lanes):
+        jobs.append(CompileAhead(_KERNEL_WARMUP))
+    if not is_cached(kernel.run_batch):
+        jobs.append(CompileAhead(_SCALAR_WARMUP))
+    for job in jobs:
+        job.wait()  # a child that failed leaves the compilation to the first test that calls
+    yield
+
+
 @pytest.fixture(scope="session")
 def records_dir() -> Path:
     """The shared real records; the test skips when the folder is absent (a user's clone)."""

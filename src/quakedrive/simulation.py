@@ -32,6 +32,7 @@ from quakedrive.errors import ParameterError
 from quakedrive.lanes import lanes_apply, run_batch_lanes
 from quakedrive.lists import finite_number as _finite_number
 from quakedrive.model import pack_parameters
+from quakedrive.numba_cache import is_cached
 from quakedrive.motion import RoadMotion, prepare  # noqa: F401 - public here too
 from quakedrive.response import HISTORY_VARIABLES, Response  # noqa: F401 - public here too
 from quakedrive.vehicle import G, Vehicle, get_vehicle
@@ -128,8 +129,33 @@ USE_LANES = True
 #: fewest cases for the lane kernel: a block of LANES = 8 costs about the same however many of
 #: its lanes are active (one case alone: ~5,600 ns per case-step against the scalar kernel's
 #: ~1,970; four: ~1,600), and both kernels give the same numbers bit for bit
-#: (tests/test_lane_kernel.py), so fewer cases run on the scalar kernel
+#: (tests/test_lane_kernel.py), so fewer cases run on the scalar kernel -- when it is compiled
+#: (see :func:`_on_lanes`)
 MIN_LANE_CASES = 4
+#: kernels known to be compiled in this process or in numba's on-disk cache
+_COMPILED: set[str] = set()
+
+
+def _compiled(dispatcher) -> bool:
+    """Whether calling ``dispatcher`` costs no compilation (compiled here, or in the cache)."""
+    name = dispatcher.__name__
+    if name not in _COMPILED and (dispatcher.signatures or is_cached(dispatcher)):
+        _COMPILED.add(name)
+    return name in _COMPILED
+
+
+def _on_lanes(ncase: int, p: np.ndarray, dp: np.ndarray, bp: np.ndarray) -> bool:
+    """Whether a batch of ``ncase`` cases runs on the lane kernel (the numbers are the same
+    on either kernel, bit for bit: only the cost differs).
+
+    Every batch the lane kernel can run (:func:`quakedrive.lanes.lanes_apply`) runs there,
+    but for a batch of fewer than :data:`MIN_LANE_CASES` cases when the scalar kernel is
+    compiled already: it is ~2.8x faster on one case, but compiling it costs far more than it
+    saves on a few cases, so a run that needs only the lane kernel compiles only that one.
+    """
+    if not (USE_LANES and lanes_apply(p, dp, bp)):
+        return False
+    return ncase >= MIN_LANE_CASES or not _compiled(K.run_batch)
 
 
 def _run(
@@ -153,7 +179,7 @@ def _run(
     speeds = speeds_kmh / 3.6
     dp = pack_drivers(drv, veh, speeds_kmh, LANE_WIDTH_M, warning_time_s=t_warn)
     chunk = ncase if progress is None else max(1, min(ncase, 256))
-    lanes = USE_LANES and ncase >= MIN_LANE_CASES and lanes_apply(p, dp, bp)
+    lanes = _on_lanes(ncase, p, dp, bp)
     for i0 in range(0, ncase, chunk):
         i1 = min(ncase, i0 + chunk)
         h = hist[i0:i1] if history else hist

@@ -258,15 +258,17 @@ def input_spectra(recs: list[StudyRecord]) -> pd.DataFrame:
     return pd.concat(rows, ignore_index=True)
 
 
-#: What the child of :func:`kernel_compiled_ahead` runs: one tiny case through the public
-#: entry point, so that it compiles exactly what the study's own first batch would.
+#: What the child of :func:`kernel_compiled_ahead` runs: a tiny batch through the public
+#: entry point (8 cases: the lane kernel whatever is compiled), so that it compiles exactly
+#: what the study's own first batch would.
 _KERNEL_WARMUP = """
 import numpy as np
 from quakedrive.motion import RoadMotion
 from quakedrive.simulation import simulate_batch
 a = np.zeros(64)
 a[8] = 1.0
-simulate_batch(RoadMotion(0.01, a, a, a), scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
+m = RoadMotion(0.01, a, a, a)
+simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, vehicle="compact")
 """
 
 
@@ -274,15 +276,17 @@ def kernel_compiled_ahead():
     """On a cold numba cache, compile the kernel in a child process while the study prepares
     its records (:class:`quakedrive.numba_cache.CompileAhead`); on a warm cache, nothing.
 
-    The kernel's compilation (15-20 s) is most of a cold run and runs on one core; the
-    records, filters and spectra (with their own compilation, 3-5 s cold) take the other.
+    The study runs every case on the lane kernel (its batches, and its single histories too
+    while the scalar kernel is not compiled: :func:`quakedrive.simulation._on_lanes`), so
+    the lane kernel is all it compiles.  That compilation is most of a cold run and runs on
+    one core; the records, filters and spectra (with their own compilation) take the other.
     The compiled functions' signatures do not depend on the vehicle or the record, so the
     child's tiny case compiles what the study calls; anything else is compiled on first use.
     """
-    from quakedrive import kernel
+    from quakedrive import lanes
     from quakedrive.numba_cache import CompileAhead, is_cached
 
-    return CompileAhead(_KERNEL_WARMUP if not is_cached(kernel.run_batch) else None)
+    return CompileAhead(_KERNEL_WARMUP if not is_cached(lanes.run_batch_lanes) else None)
 
 
 @dataclass
