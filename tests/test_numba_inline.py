@@ -18,7 +18,7 @@ import pytest
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
-PROBE = '''
+PROBE = """
 import json, math, sys, time
 repair = sys.argv[1] == "1"
 if repair:
@@ -66,7 +66,7 @@ v = top(0.7)
 print(json.dumps({"applied": applied, "value": v.hex(), "inlined": copies[0],
                   "asm": next(iter(top.inspect_asm().values())),
                   "llvm": next(iter(top.inspect_llvm().values()))}))
-'''
+"""
 
 
 def _run(repair: bool) -> dict:

@@ -32,8 +32,8 @@ from quakedrive.errors import ParameterError
 from quakedrive.lanes import lanes_apply, run_batch_lanes
 from quakedrive.lists import finite_number as _finite_number
 from quakedrive.model import pack_parameters
-from quakedrive.numba_cache import is_cached
 from quakedrive.motion import RoadMotion, prepare  # noqa: F401 - public here too
+from quakedrive.numba_cache import is_cached
 from quakedrive.response import HISTORY_VARIABLES, Response  # noqa: F401 - public here too
 from quakedrive.vehicle import G, Vehicle, get_vehicle
 
