@@ -103,21 +103,20 @@ def test_results_do_not_depend_on_the_block():
             assert one[col][0] == many[col][i], (i, col)
 
 
-def test_the_lane_kernel_runs_the_open_loop_and_drivers_not_braking():
-    import quakedrive.driver.pack as dpk
+def test_the_lane_kernel_runs_everything_but_a_fixed_slip_ratio():
+    """The open loop, drivers and braking run in lanes (lanes_apply looks at the vehicle's
+    parameters only); a fixed slip ratio (exp in Eq. 10) and no loop iteration do not."""
     from quakedrive.lanes import lanes_apply
-    from quakedrive.model import P_SLIP, pack_parameters
+    from quakedrive.model import P_MAXIT, P_SLIP, pack_parameters
     from quakedrive.vehicle import get_vehicle
 
     p = pack_parameters(get_vehicle("compact"))
-    dp = np.zeros((3, dpk.ND))
-    bp = np.array([np.inf, 0.0, 0.0])
-    assert lanes_apply(p, dp, bp)
-    dp[1, dpk.D_ACTIVE] = 1.0
-    assert lanes_apply(p, dp, bp)  # a driver runs in lanes
-    assert not lanes_apply(p, dp, np.array([1.0, 3.0, 0.0]))  # braking
+    assert lanes_apply(p)
     p[P_SLIP] = 0.01
-    assert not lanes_apply(p, dp, bp)  # a fixed slip ratio (exp in Eq. 10)
+    assert not lanes_apply(p)
+    p[P_SLIP] = 0.0
+    p[P_MAXIT] = 0
+    assert not lanes_apply(p)
 
 
 def test_the_lane_evaluation_compiles_to_packed_code():
@@ -140,8 +139,9 @@ def test_the_lane_evaluation_compiles_to_packed_code():
 
 
 # -- the driver in lanes ----------------------------------------------------------------------
-def _run_kernels(motion, scales, speeds_kmh, dp):
-    """Both kernels on the same packed cases (``dp`` rows, no braking): summaries, events."""
+def _run_kernels(motion, scales, speeds_kmh, dp, bp=None, history=False):
+    """Both kernels on the same packed cases (``dp`` rows, braking ``bp``, default none):
+    [(summ, env, ev)] scalar, then lanes; with ``history``, (summ, env, ev, hist)."""
     import quakedrive.kernel as K
     import quakedrive.simulation as S
     from quakedrive.lanes import run_batch_lanes
@@ -155,19 +155,19 @@ def _run_kernels(motion, scales, speeds_kmh, dp):
     vg = S._peak_ground_speed(gx, gy, dt)
     sc = np.asarray(scales, dtype=float)
     sp = np.asarray(speeds_kmh, dtype=float) / 3.6
-    bp = np.array([np.inf, 0.0, 0.0])
-    hist = np.zeros((1, 1, K.NHIST))
+    bp = np.array([np.inf, 0.0, 0.0]) if bp is None else bp
     out = []
     for lanes in (False, True):
+        hist = np.zeros((sc.size, n, K.NHIST)) if history else np.zeros((1, 1, K.NHIST))
         summ, env, ev = (
             np.zeros((sc.size, K.NSUM)),
             np.zeros((sc.size, 3)),
             np.zeros((sc.size, K.NEV)),
         )
         env_dt = (n - 1) * dt / 2.0
-        args = (gx, gy, gz, dt, 4, sc, sp, vg, p, env_dt, False, hist, summ, env, ev, dp)
-        (run_batch_lanes(*args) if lanes else K.run_batch(*args, bp))
-        out.append((summ, env, ev))
+        args = (gx, gy, gz, dt, 4, sc, sp, vg, p, env_dt, history, hist, summ, env, ev, dp)
+        (run_batch_lanes if lanes else K.run_batch)(*args, bp)
+        out.append((summ, env, ev, hist) if history else (summ, env, ev))
     return out
 
 

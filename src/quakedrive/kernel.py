@@ -1,8 +1,9 @@
 """THE compiled integrator: RK4 over many cases of one record (internal).
 
-The open loop and the steering driver run on its lane form, :mod:`quakedrive.lanes` (cases
-in SIMD lanes, the same model functions, step control and driver code); this scalar kernel
-runs braking and a fixed slip ratio (and every case with ``simulation.USE_LANES = False``).
+The open loop, the steering driver and braking run on its lane form, :mod:`quakedrive.lanes`
+(cases in SIMD lanes, the same model functions, step control, driver and braking code); this
+scalar kernel runs a fixed slip ratio, batches of fewer than ``simulation.MIN_LANE_CASES``
+cases (the same numbers) and every case with ``simulation.USE_LANES = False``.
 
 One call integrates every case (a (scale, speed) pair on one record) in a ``prange`` loop.  Each
 sample interval dt of the record is split into RK4 sub-steps: ``nsub`` (from the user's step

@@ -18,12 +18,15 @@ scalar code after each evaluation, with the scalar kernel's functions (``_monito
 ``_lane_monitor``).  Lanes that have stopped (spin-out, failure) and the padding of a last
 block are masked and write nothing.
 
-Scope: the open loop and the steering driver (dynamic or quasi-static roll, any speed;
-summaries and histories) with the paper's tyre (no fixed slip ratio, whose longitudinal Magic
-Formula calls exp).  The driver's steer enters the vectorised loop; its bookkeeping (delay
-history, detection, start, law) runs per lane after each evaluation, ``run_case``'s code with
-its functions, each lane with its own delay-history slots and least sub-step count.  Braking
-and a slip ratio run on the scalar kernel (:func:`lanes_apply`).
+Scope: the open loop, the steering driver and braking (dynamic or quasi-static roll, any
+speed; summaries and histories) with the paper's tyre (no fixed slip ratio, whose
+longitudinal Magic Formula calls exp: that runs on the scalar kernel, :func:`lanes_apply`).
+The driver's steer enters the vectorised loop; its bookkeeping (delay history, detection,
+start, law) runs per lane after each evaluation, ``run_case``'s code with its functions, each
+lane with its own delay-history slots and least sub-step count.  Braking: each lane's demand
+enters the loop (row R_AD, :func:`eval_lanes` specialised on ``braking``), each lane splits
+its own sub-step at t_brake (:func:`run_block`), and the braking events, counts, slips and
+spin-out test run per lane as in ``run_case``.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from quakedrive import vecmath
 from quakedrive.driver import law
-from quakedrive.driver.braking import STOP_SPEED
+from quakedrive.driver.braking import BRAKE_FADE_SPEED, STOP_SPEED, brake_fade
 from quakedrive.driver.pack import (
     D_ACTIVE,
     D_FAR_T,
@@ -62,6 +65,7 @@ from quakedrive.driver.pack import (
     ND,
 )
 from quakedrive.kernel import (
+    E_BRAKE,
     E_LIFT,
     E_LOOP,
     E_SAT,
@@ -85,11 +89,13 @@ from quakedrive.kernel import (
     K_T_START,
     K_T_STOP,
     NSUB_MAX,
+    RK4_REAL_STABILITY,
     STATUS_DELAY,
     STATUS_FAILED,
     STATUS_OK,
     STATUS_SPIN,
     STATUS_UNSTABLE,
+    STEP_SAFETY,
     _delay_read,
     _init_summary,
     _lane_monitor,
@@ -162,6 +168,7 @@ from quakedrive.model import (
     S_Z2D,
     body_slip,
     cg_height,
+    fill_brake_slips,
     loop_iteration,
     loop_setup,
     pitch_angle,
@@ -205,19 +212,24 @@ R_ACT = R_DS + NSTATE
 R_Q = R_ACT + 1
 R_C = R_Q + NQ
 R_DD = R_C + NC  # the driver's road-wheel steer delta_d [rad] of the stage (0: no driver)
-NW = R_DD + 1
+R_AD = R_DD + 1  # the braking demand a_dem [m/s2] of the stage (D10; 0: not braking)
+NW = R_AD + 1
 
 
 @njit(cache=True, error_model="numpy")
-def eval_lanes(wk, p) -> None:
+def eval_lanes(wk, p, braking=False) -> None:
     """The derivatives of every lane: :func:`quakedrive.model.evaluate` (open loop) in SoA.
 
     ``wk`` is the block's work array (rows of LANES, offsets ``R_*``): in it the stage states
     (R_YT, NSTATE rows), the ground accelerations [m/s2] (R_G, 3 rows), aux (R_AUX, NAUX rows:
     the warm start in ``A_*_NEXT``, the derived quantities out for the lanes whose mask
     R_ACT != 0; the others keep theirs), the derivatives out (R_DS), scratch q (R_Q), c (R_C).
-    Operation for operation the scalar ``evaluate`` (with ``delta_d`` = ``a_dem`` = 0) but for
-    the transcendental functions (:mod:`quakedrive.vecmath`, <= 2 ulp from libm's).
+    Operation for operation the scalar ``evaluate`` but for the transcendental functions
+    (:mod:`quakedrive.vecmath`, <= 2 ulp from libm's), with each lane's driver steer
+    ``delta_d`` (R_DD) and, if ``braking``, its braking demand ``a_dem`` (R_AD; 0: not braking).
+    ``braking`` is left out (its default: a compile-time False) for blocks that do not brake,
+    so that their loop has no braking code at all: with a run-time demand the compiler keeps
+    the braking branch of :func:`quakedrive.model.loop_iteration` as selects in every lane.
     """
     roll = p[P_ROLL_DYN] != 0.0
     m2 = p[P_M2]
@@ -279,7 +291,7 @@ def eval_lanes(wk, p) -> None:
             gyl,
             wsus,
             wk[(R_DD) * LANES + ln],
-            0.0,
+            wk[(R_AD) * LANES + ln] if braking else 0.0,
             wk[(R_AUX + A_DELTA_NEXT) * LANES + ln],
             wk[(R_AUX + A_ALT_NEXT) * LANES + ln],
             wk[(R_AUX + A_ATR_NEXT) * LANES + ln],
@@ -370,7 +382,7 @@ def eval_lanes(wk, p) -> None:
                 wk[(R_C + 10) * LANES + ln],
                 wk[(R_C + 11) * LANES + ln],
                 wk[(R_DD) * LANES + ln],
-                0.0,
+                wk[(R_AD) * LANES + ln] if braking else 0.0,
                 wk[(R_Q + 0) * LANES + ln],
                 wk[(R_Q + 1) * LANES + ln],
                 wk[(R_Q + 2) * LANES + ln],
@@ -563,12 +575,21 @@ def eval_lanes(wk, p) -> None:
 
 @njit(cache=True, error_model="numpy")
 def run_block(
-    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp, bp
 ):
-    """Integrate up to LANES cases (open loop or driver, no braking) together;
+    """Integrate up to LANES cases (open loop, driver, braking) together;
     :func:`quakedrive.kernel.run_case` for each of them (same arguments per case; ``scales``,
     ``speeds``, ``summ``, ``env``, ``ev``, ``dp`` and, in history mode, ``hist`` hold the
-    block's cases, at most LANES)."""
+    block's cases, at most LANES; ``bp`` the braking parameters of every case).
+
+    Braking as in ``run_case``: from t_brake the demand :func:`brake_fade` of each lane's
+    stage speed enters the loop (row R_AD); each lane's sub-step that contains t_brake is
+    split there into two RK4 parts.  The lanes have their own sub-step grids, so in a given
+    sub-step only some lanes split: the first part runs the splitting lanes only (the others
+    masked; skipped when no lane splits), the second part every lane (the splitting ones from
+    t_brake, the others their whole sub-step); the RK4 update follows each part for the lanes
+    that took it.
+    """
     n = gx.size
     nenv = env.shape[1]
     nl = scales.size
@@ -582,6 +603,7 @@ def run_block(
     gys = wk[(R_G + 1) * LANES : (R_G + 2) * LANES]
     gzs = wk[(R_G + 2) * LANES : (R_G + 3) * LANES]
     act = wk[R_ACT * LANES : (R_ACT + 1) * LANES]  # evaluating now
+    ad = wk[R_AD * LANES : (R_AD + 1) * LANES]  # the braking demand of the stage
     live = np.zeros(LANES, dtype=np.bool_)  # the case has not ended
     nk = np.zeros(LANES, dtype=np.int64)
     hh = np.zeros(LANES)
@@ -592,7 +614,7 @@ def run_block(
     have_prev = np.zeros(LANES, dtype=np.bool_)
     w0 = np.zeros((3, LANES))
     w1 = np.zeros((3, LANES))
-    cnt = np.zeros((4, LANES))  # n_eval, sum_iter, max_iter, n_fail
+    cnt = np.zeros((5, LANES))  # n_eval, sum_iter, max_iter, n_fail, n_short
     v_min = np.zeros(LANES)
     sp_prev = np.zeros(LANES)
     t_prev = np.zeros(LANES)
@@ -608,10 +630,22 @@ def run_block(
     u_reg = p[P_U_REG]
     half_d = 0.5 * p[P_D]
     eps_t = 1e-9 * dt
+    # braking (the same for every case): t_b [s] (inf: none), the demand a_b, the target u_t
+    t_b = bp[0]
+    a_b = bp[1]
+    u_t = bp[2]
+    braking = t_b < np.inf
+    two = np.zeros(LANES, dtype=np.bool_)  # the lane's sub-step is split at t_b
+    on0 = np.zeros(LANES, dtype=np.bool_)  # braking on for the whole sub-step
+    tpa = np.zeros(LANES)  # the part's start time, step, braking switch (run_case's tp, hp)
+    hpa = np.zeros(LANES)
+    ona = np.zeros(LANES, dtype=np.bool_)
+    tsa = np.zeros(LANES)  # the stage's time
     # the driver of each lane (run_case's): its least sub-steps, delay history and latches
     dd = wk[R_DD * LANES : (R_DD + 1) * LANES]
     drv = np.zeros(LANES, dtype=np.bool_)
     nsl = np.full(LANES, nsub, dtype=np.int64)
+    nsb = np.full(LANES, nsub, dtype=np.int64)  # with braking's least count (run_case nsub_b)
     inv_ratio = np.zeros(LANES)
     t_go = np.full(LANES, math.inf)
     nslot = np.ones(LANES, dtype=np.int64)
@@ -639,9 +673,13 @@ def run_block(
         if drv[ln]:
             nslot[ln] = delay_slots(dp[ln, D_TAU], spacing[ln])
         tol_r[ln] = 1e-9 * spacing[ln]
-        nk[ln] = nsl[ln]
-        hh[ln] = dt / nsl[ln]
-        max_nk[ln] = nsl[ln]
+        nsb[ln] = nsl[ln]
+        if braking:  # the fade of the demand is a mode of rate 2 a/eps (run_case)
+            need_b = 2.0 * a_b / BRAKE_FADE_SPEED * dt / (STEP_SAFETY * RK4_REAL_STABILITY)
+            nsb[ln] = max(nsl[ln], int(math.ceil(need_b)))
+        nk[ln] = nsb[ln]
+        hh[ln] = dt / nsb[ln]
+        max_nk[ln] = nsb[ln]
     rt = np.zeros((LANES, nslot.max()))  # each lane's delay history (kernel._delay_read)
     rv = np.zeros((LANES, nslot.max(), 4))
     k = 0
@@ -655,7 +693,7 @@ def run_block(
             if not last:
                 nk_new = substeps_of(
                     y[S_U, ln], y[S_V, ln], y[S_R, ln], aux[A_W, ln], aux[A_W + 1, ln],
-                    aux[A_W + 2, ln], aux[A_W + 3, ln], nsl[ln], dt, p,
+                    aux[A_W + 2, ln], aux[A_W + 3, ln], nsb[ln], dt, p,
                 )  # fmt: skip
                 if nk_new > NSUB_MAX:
                     status[ln] = STATUS_UNSTABLE
@@ -673,242 +711,293 @@ def run_block(
                 g0[j, ln] = g[k] * sc
                 dg[j, ln] = 0.0 if last else g[k + 1] * sc - g0[j, ln]
         for s in range(ns_max):
+            nsplit = 0
             for ln in range(nl):  # lanes past their own sub-step count wait
                 if live[ln] and not last and s >= nk[ln]:
                     stop[ln] = True
-            for stage in range(4):
-                for ln in range(LANES):
-                    act[ln] = 0.0 if (ln >= nl or stop[ln]) else 1.0
-                    if act[ln] == 0.0:
-                        continue
-                    nkl = nk[ln]
-                    h = hh[ln]
-                    t = (k + s / nkl) * dt
-                    if stage == 0:
-                        f = s / nkl
-                        for i in range(NSTATE):
-                            yt[i, ln] = y[i, ln]
-                    elif stage == 1:
-                        f = (s + 0.5) / nkl
-                        for i in range(NSTATE):
-                            yt[i, ln] = y[i, ln] + 0.5 * h * ks[0, i, ln]
-                        if have_prev[ln]:  # linear predictor from the previous sub-step
-                            if rh[ln] == 1.0:
-                                aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * (w1[0, ln] - w0[0, ln])
-                                aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * (w1[1, ln] - w0[1, ln])
-                                aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * (w1[2, ln] - w0[2, ln])
-                            else:
-                                r_ = rh[ln]
-                                aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * r_ * (
-                                    w1[0, ln] - w0[0, ln]
-                                )
-                                aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * r_ * (w1[1, ln] - w0[1, ln])
-                                aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * r_ * (w1[2, ln] - w0[2, ln])
-                                rh[ln] = 1.0
-                        for j in range(3):
-                            w0[j, ln] = w1[j, ln]
-                        have_prev[ln] = True
-                    elif stage == 2:
-                        f = (s + 0.5) / nkl
-                        for i in range(NSTATE):
-                            yt[i, ln] = y[i, ln] + 0.5 * h * ks[1, i, ln]
-                    else:
-                        f = (s + 1.0) / nkl
-                        for i in range(NSTATE):
-                            yt[i, ln] = y[i, ln] + h * ks[2, i, ln]
-                        aux[A_DELTA_NEXT, ln] = 2.0 * aux[A_DELTA_NEXT, ln] - w1[0, ln]
-                        aux[A_ALT_NEXT, ln] = 2.0 * aux[A_ALT_NEXT, ln] - w1[1, ln]
-                        aux[A_ATR_NEXT, ln] = 2.0 * aux[A_ATR_NEXT, ln] - w1[2, ln]
-                    gxs[ln] = g0[0, ln] + dg[0, ln] * f
-                    dd[ln] = yt[S_DSW, ln] * inv_ratio[ln]
-                    gys[ln] = g0[1, ln] + dg[1, ln] * f
-                    gzs[ln] = g0[2, ln] + dg[2, ln] * f
-                if act.sum() == 0.0:  # every lane is past its sub-steps or stopped
+                two[ln] = False
+                on0[ln] = False
+                if braking and not stop[ln]:  # on, off, or split at t_b (run_case)
+                    t = (k + s / nk[ln]) * dt
+                    on0[ln] = t_b <= t + eps_t
+                    two[ln] = not on0[ln] and not last and t_b < t + hh[ln] - eps_t
+                    if two[ln]:
+                        nsplit += 1
+            for part in range(2):
+                if part == 0 and nsplit == 0:  # no lane splits: one part (the open loop)
                     continue
-                eval_lanes(wk, p)
-                for ln in range(nl):
-                    if act[ln] == 0.0:
-                        continue
-                    nkl = nk[ln]
-                    h = hh[ln]
-                    t = (k + s / nkl) * dt
-                    ts = t  # the stage times of the scalar kernel
-                    if stage == 1 or stage == 2:
-                        ts = t + 0.5 * h
-                    elif stage == 3:
-                        ts = t + h
-                    for i in range(NSTATE):
-                        ks[stage, i, ln] = dso[i, ln]
-                    if drv[ln]:  # run_case's driver code, statement for statement
-                        d_near = dp[ln, D_NEAR]
-                        t_far = dp[ln, D_FAR_T]
-                        tau = dp[ln, D_TAU]
-                        if stage == 0:
-                            # a delay-history sample: the angles and their exact rates at t
-                            if nw[ln] == 0 or t - t_last[ln] >= spacing[ln] - tol_r[ln]:
-                                sn = nw[ln] % nslot[ln]
-                                rt[ln, sn] = t
-                                an, af = law.near_far_angles(
-                                    y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far
-                                )
-                                bn, bf = law.near_far_rates(
-                                    y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln],
-                                    dso[S_U, ln], d_near, t_far,
-                                )  # fmt: skip
-                                rv[ln, sn, 0] = an
-                                rv[ln, sn, 1] = bn
-                                rv[ln, sn, 2] = af
-                                rv[ln, sn, 3] = bf
-                                nw[ln] += 1
-                                t_last[ln] = t
-                            if not started[ln]:  # detection (D8) and the start (D9)
-                                t_detect[ln] = law.detect(
-                                    t, aux[A_ATR, ln], y[S_Y, ln], dp[ln, D_THR_ACC],
-                                    dp[ln, D_THR_Y], t_detect[ln],
-                                )  # fmt: skip
-                                if t_detect[ln] < math.inf:
-                                    t_go[ln] = law.start_time(
-                                        t_detect[ln], dp[ln, D_T_WARN], dp[ln, D_REACT]
+                for ln in range(nl):  # the part of each lane: start, step, braking
+                    t = (k + s / nk[ln]) * dt
+                    tpa[ln] = t
+                    hpa[ln] = hh[ln]
+                    ona[ln] = on0[ln]
+                    if two[ln]:
+                        if part == 0:
+                            hpa[ln] = t_b - t
+                        else:
+                            tpa[ln] = t_b
+                            hpa[ln] = t + hh[ln] - t_b
+                            ona[ln] = True
+                for stage in range(4):
+                    for ln in range(LANES):
+                        act[ln] = 0.0 if (ln >= nl or stop[ln]) else 1.0
+                        if part == 0 and not two[ln]:  # only the splitting lanes
+                            act[ln] = 0.0
+                        if act[ln] == 0.0:
+                            continue
+                        nkl = nk[ln]
+                        h = hpa[ln]  # the part's step (the sub-step's unless split)
+                        tp = tpa[ln]
+                        if stage == 0:  # the derivative at the current state (time tp)
+                            ts = tp
+                            f = (tp - k * dt) / dt if (two[ln] and part == 1) else s / nkl
+                            for i in range(NSTATE):
+                                yt[i, ln] = y[i, ln]
+                        elif stage == 1:  # tp + h/2
+                            ts = tp + 0.5 * h
+                            f = (ts - k * dt) / dt if two[ln] else (s + 0.5) / nkl
+                            for i in range(NSTATE):
+                                yt[i, ln] = y[i, ln] + 0.5 * h * ks[0, i, ln]
+                            if have_prev[ln]:  # linear predictor from the previous sub-step
+                                if rh[ln] == 1.0:
+                                    aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * (
+                                        w1[0, ln] - w0[0, ln]
                                     )
-                        if started[ln] or (stage == 0 and t >= t_go[ln] - eps_t):
-                            # the perceived angles and rates at ts - tau (tau = 0: now)
-                            if tau > 0.0:
-                                nsl_ = nslot[ln]
-                                thn, rn, thf, rf, icn = _delay_read(
-                                    rt[ln, :nsl_], rv[ln, :nsl_], nw[ln], ic[ln], ts - tau,
-                                    tol_r[ln],
-                                )  # fmt: skip
-                                ic[ln] = icn
-                            else:
-                                thn, thf = law.near_far_angles(
-                                    yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far
-                                )
-                                rn, rf = law.near_far_rates(
-                                    yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln],
-                                    dso[S_U, ln], d_near, t_far,
-                                )  # fmt: skip
-                            if not started[ln]:  # latch the law at t0 (D3)
-                                started[ln] = True
-                                summ[ln, K_T_START] = t
-                                lat[0, ln] = thn
-                                lat[1, ln] = thf
-                                lat[2, ln] = y[S_DSW, ln]
-                            k_far = dp[ln, D_KFAR]
-                            k_near = dp[ln, D_KNEAR]
-                            k_int = dp[ln, D_KINT]
-                            phi_max = dp[ln, D_PHIMAX]
-                            phi = law.two_point_command(
-                                thn, thf, yt[S_DZ, ln], lat[0, ln], lat[1, ln], lat[2, ln],
-                                k_far, k_near, k_int,
-                            )  # fmt: skip
-                            if dp[ln, D_LEAD] != 0.0:
-                                phi += law.lead_term(
-                                    rn, rf, thn, k_far, k_near, k_int, dp[ln, D_LEAD]
-                                )
-                            phi = law.limit_angle(phi, phi_max)
-                            ks[stage, S_DZ, ln] = law.integrator_rate(thn, phi, phi_max, k_int)
-                            ks[stage, S_DSW, ln] = law.neuromuscular_rate(
-                                phi, yt[S_DSW, ln], dp[ln, D_TN], dp[ln, D_RATEMAX]
-                            )
-                            if not math.isfinite(thn + thf + rn + rf):
-                                status[ln] = STATUS_DELAY  # outside the stored window: no guess
-                                summ[ln, K_DELAY_T] = ts
-                                stop[ln] = True
-                                live[ln] = False
-                                continue
-                    evl = ev[ln]
-                    if aux[A_CONV, ln] == 0.0:
-                        cnt[3, ln] += 1.0
-                        if evl[E_LOOP] < 0.0:
-                            evl[E_LOOP] = ts
-                    for i in range(4):
-                        if aux[A_W + i, ln] <= 0.0 and evl[E_LIFT + i] < 0.0:
-                            evl[E_LIFT + i] = ts
-                        if aux[A_SAT + i, ln] != 0.0 and evl[E_SAT + i] < 0.0:
-                            evl[E_SAT + i] = ts
-                    if evl[E_SIDE] < 0.0 and (
-                        (aux[A_W, ln] <= 0.0 and aux[A_W + 2, ln] <= 0.0)
-                        or (aux[A_W + 1, ln] <= 0.0 and aux[A_W + 3, ln] <= 0.0)
-                    ):
-                        evl[E_SIDE] = ts
-                    cnt[0, ln] += 1.0
-                    cnt[1, ln] += aux[A_ITER, ln]
-                    cnt[2, ln] = max(cnt[2, ln], aux[A_ITER, ln])
-                    if stage != 0:
+                                    aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * (w1[1, ln] - w0[1, ln])
+                                    aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * (w1[2, ln] - w0[2, ln])
+                                else:
+                                    r_ = rh[ln]
+                                    aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * r_ * (
+                                        w1[0, ln] - w0[0, ln]
+                                    )
+                                    aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * r_ * (
+                                        w1[1, ln] - w0[1, ln]
+                                    )
+                                    aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * r_ * (
+                                        w1[2, ln] - w0[2, ln]
+                                    )
+                                    rh[ln] = 1.0
+                            for j in range(3):
+                                w0[j, ln] = w1[j, ln]
+                            have_prev[ln] = True
+                        elif stage == 2:  # tp + h/2 again
+                            ts = tp + 0.5 * h
+                            f = (ts - k * dt) / dt if two[ln] else (s + 0.5) / nkl
+                            for i in range(NSTATE):
+                                yt[i, ln] = y[i, ln] + 0.5 * h * ks[1, i, ln]
+                        else:  # tp + h
+                            ts = tp + h
+                            f = (ts - k * dt) / dt if two[ln] else (s + 1.0) / nkl
+                            for i in range(NSTATE):
+                                yt[i, ln] = y[i, ln] + h * ks[2, i, ln]
+                            aux[A_DELTA_NEXT, ln] = 2.0 * aux[A_DELTA_NEXT, ln] - w1[0, ln]
+                            aux[A_ALT_NEXT, ln] = 2.0 * aux[A_ALT_NEXT, ln] - w1[1, ln]
+                            aux[A_ATR_NEXT, ln] = 2.0 * aux[A_ATR_NEXT, ln] - w1[2, ln]
+                        tsa[ln] = ts
+                        gxs[ln] = g0[0, ln] + dg[0, ln] * f
+                        dd[ln] = yt[S_DSW, ln] * inv_ratio[ln]
+                        gys[ln] = g0[1, ln] + dg[1, ln] * f
+                        gzs[ln] = g0[2, ln] + dg[2, ln] * f
+                        # the driver's demand at this stage's speed (D10), 0 before t_brake
+                        ad[ln] = 0.0
+                        if ona[ln]:
+                            ad[ln] = brake_fade(yt[S_U, ln], u_t, a_b, BRAKE_FADE_SPEED)
+                    if act.sum() == 0.0:  # every lane is past its sub-steps or stopped
                         continue
-                    w1[0, ln] = aux[A_DELTA_NEXT, ln]
-                    w1[1, ln] = aux[A_ALT_NEXT, ln]
-                    w1[2, ln] = aux[A_ATR_NEXT, ln]
-                    z = 0.0
-                    for i in range(NSTATE):
-                        z += y[i, ln] * 0.0
-                    for i in range(NAUX):
-                        z += aux[i, ln] * 0.0
-                    if not math.isfinite(z):
-                        status[ln] = STATUS_FAILED
-                        stop[ln] = True
-                        live[ln] = False
-                        continue
-                    for i in range(NSTATE):
-                        yl[i] = y[i, ln]
-                    for i in range(NAUX):
-                        al[i] = aux[i, ln]
-                    sml = summ[ln]
-                    if s == 0:  # a record sample: monitor, envelope (open loop: no slips)
-                        _monitor(t, yl, al, sml, evl)
-                        _lane_monitor(
-                            t, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W], dp[ln, D_FRONT],
-                            dp[ln, D_REAR],
-                        )  # fmt: skip
-                        sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[13]))
-                        sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, 13, ln]))
-                        ay = abs(yl[S_Y])
-                        if ay > max_y[ln]:
-                            max_y[ln] = ay
-                        while ie[ln] < nenv and t >= ie[ln] * env_dt - eps_t:
-                            env[ln, ie[ln]] = max_y[ln]
-                            ie[ln] += 1
-                        if history:
-                            _write_row(hist[ln], k, yl, al)
-                        rows[ln] = k + 1
-                    speed = math.sqrt(yl[S_U] * yl[S_U] + yl[S_V] * yl[S_V])
-                    if sml[K_T_STOP] == np.inf and speed <= STOP_SPEED:
-                        sml[K_T_STOP] = t
-                        if sp_prev[ln] > STOP_SPEED:
-                            sml[K_T_STOP] = t_prev[ln] + (t - t_prev[ln]) * (
-                                (sp_prev[ln] - STOP_SPEED) / (sp_prev[ln] - speed)
-                            )
-                    sp_prev[ln] = speed
-                    t_prev[ln] = t
-                    if evl[E_SLOW] < 0.0 and (
-                        abs(yl[S_U]) < u_reg or speed - half_d * abs(yl[S_R]) < u_reg
-                    ):
-                        evl[E_SLOW] = t
-                    if abs(al[A_BODY_BETA]) > spin_beta or speed < v_min[ln]:
-                        status[ln] = STATUS_SPIN
-                        evl[E_SPIN] = t
-                        if s != 0:
-                            _monitor(t, yl, al, sml, evl)
+                    if braking:
+                        eval_lanes(wk, p, True)
+                    else:  # the open loop's specialisation (no braking code)
+                        eval_lanes(wk, p)
+                    for ln in range(nl):
+                        if act[ln] == 0.0:
+                            continue
+                        aux[A_ADEM, ln] = ad[ln]  # evaluate's A_ADEM (eval_lanes writes 0)
+                        tp = tpa[ln]
+                        ts = tsa[ln]
+                        lp = part if two[ln] else 0  # run_case's part of this lane
+                        for i in range(NSTATE):
+                            ks[stage, i, ln] = dso[i, ln]
+                        if drv[ln]:  # run_case's driver code, statement for statement
+                            d_near = dp[ln, D_NEAR]
+                            t_far = dp[ln, D_FAR_T]
+                            tau = dp[ln, D_TAU]
+                            if stage == 0:
+                                # a delay-history sample: the angles and their exact rates at tp
+                                if nw[ln] == 0 or tp - t_last[ln] >= spacing[ln] - tol_r[ln]:
+                                    sn = nw[ln] % nslot[ln]
+                                    rt[ln, sn] = tp
+                                    an, af = law.near_far_angles(
+                                        y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far
+                                    )
+                                    bn, bf = law.near_far_rates(
+                                        y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln],
+                                        dso[S_U, ln], d_near, t_far,
+                                    )  # fmt: skip
+                                    rv[ln, sn, 0] = an
+                                    rv[ln, sn, 1] = bn
+                                    rv[ln, sn, 2] = af
+                                    rv[ln, sn, 3] = bf
+                                    nw[ln] += 1
+                                    t_last[ln] = tp
+                                if not started[ln]:  # detection (D8) and the start (D9)
+                                    t_detect[ln] = law.detect(
+                                        tp, aux[A_ATR, ln], y[S_Y, ln], dp[ln, D_THR_ACC],
+                                        dp[ln, D_THR_Y], t_detect[ln],
+                                    )  # fmt: skip
+                                    if t_detect[ln] < math.inf:
+                                        t_go[ln] = law.start_time(
+                                            t_detect[ln], dp[ln, D_T_WARN], dp[ln, D_REACT]
+                                        )
+                            if started[ln] or (stage == 0 and tp >= t_go[ln] - eps_t):
+                                # the perceived angles and rates at ts - tau (tau = 0: now)
+                                if tau > 0.0:
+                                    nsl_ = nslot[ln]
+                                    thn, rn, thf, rf, icn = _delay_read(
+                                        rt[ln, :nsl_], rv[ln, :nsl_], nw[ln], ic[ln], ts - tau,
+                                        tol_r[ln],
+                                    )  # fmt: skip
+                                    ic[ln] = icn
+                                else:
+                                    thn, thf = law.near_far_angles(
+                                        yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far
+                                    )
+                                    rn, rf = law.near_far_rates(
+                                        yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln],
+                                        dso[S_U, ln], d_near, t_far,
+                                    )  # fmt: skip
+                                if not started[ln]:  # latch the law at t0 (D3)
+                                    started[ln] = True
+                                    summ[ln, K_T_START] = tp
+                                    lat[0, ln] = thn
+                                    lat[1, ln] = thf
+                                    lat[2, ln] = y[S_DSW, ln]
+                                k_far = dp[ln, D_KFAR]
+                                k_near = dp[ln, D_KNEAR]
+                                k_int = dp[ln, D_KINT]
+                                phi_max = dp[ln, D_PHIMAX]
+                                phi = law.two_point_command(
+                                    thn, thf, yt[S_DZ, ln], lat[0, ln], lat[1, ln], lat[2, ln],
+                                    k_far, k_near, k_int,
+                                )  # fmt: skip
+                                if dp[ln, D_LEAD] != 0.0:
+                                    phi += law.lead_term(
+                                        rn, rf, thn, k_far, k_near, k_int, dp[ln, D_LEAD]
+                                    )
+                                phi = law.limit_angle(phi, phi_max)
+                                ks[stage, S_DZ, ln] = law.integrator_rate(thn, phi, phi_max, k_int)
+                                ks[stage, S_DSW, ln] = law.neuromuscular_rate(
+                                    phi, yt[S_DSW, ln], dp[ln, D_TN], dp[ln, D_RATEMAX]
+                                )
+                                if not math.isfinite(thn + thf + rn + rf):
+                                    status[ln] = STATUS_DELAY  # outside the stored window
+                                    summ[ln, K_DELAY_T] = ts
+                                    stop[ln] = True
+                                    live[ln] = False
+                                    continue
+                        evl = ev[ln]
+                        if aux[A_CONV, ln] == 0.0:
+                            cnt[3, ln] += 1.0
+                            if evl[E_LOOP] < 0.0:
+                                evl[E_LOOP] = ts
+                        for i in range(4):
+                            if aux[A_W + i, ln] <= 0.0 and evl[E_LIFT + i] < 0.0:
+                                evl[E_LIFT + i] = ts
+                            if aux[A_SAT + i, ln] != 0.0 and evl[E_SAT + i] < 0.0:
+                                evl[E_SAT + i] = ts
+                        if evl[E_SIDE] < 0.0 and (
+                            (aux[A_W, ln] <= 0.0 and aux[A_W + 2, ln] <= 0.0)
+                            or (aux[A_W + 1, ln] <= 0.0 and aux[A_W + 3, ln] <= 0.0)
+                        ):
+                            evl[E_SIDE] = ts
+                        if aux[A_BRAKE_SHORT, ln] != 0.0:
+                            cnt[4, ln] += 1.0
+                            if evl[E_BRAKE] < 0.0:
+                                evl[E_BRAKE] = ts
+                        cnt[0, ln] += 1.0
+                        cnt[1, ln] += aux[A_ITER, ln]
+                        cnt[2, ln] = max(cnt[2, ln], aux[A_ITER, ln])
+                        if stage != 0:
+                            continue
+                        w1[0, ln] = aux[A_DELTA_NEXT, ln]
+                        w1[1, ln] = aux[A_ALT_NEXT, ln]
+                        w1[2, ln] = aux[A_ATR_NEXT, ln]
+                        z = 0.0
+                        for i in range(NSTATE):
+                            z += y[i, ln] * 0.0
+                        for i in range(NAUX):
+                            z += aux[i, ln] * 0.0
+                        if not math.isfinite(z):
+                            status[ln] = STATUS_FAILED
+                            stop[ln] = True
+                            live[ln] = False
+                            continue
+                        for i in range(NSTATE):
+                            yl[i] = y[i, ln]
+                        for i in range(NAUX):
+                            al[i] = aux[i, ln]
+                        sml = summ[ln]
+                        if s == 0 and lp == 0:  # a record sample: monitor, envelope, history
+                            fill_brake_slips(al, p)
+                            _monitor(tp, yl, al, sml, evl)
                             _lane_monitor(
-                                t, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W],
+                                tp, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W],
                                 dp[ln, D_FRONT], dp[ln, D_REAR],
                             )  # fmt: skip
-                            sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[13]))
-                            sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, 13, ln]))
-                            max_y[ln] = max(max_y[ln], abs(yl[S_Y]))
-                        stop[ln] = True
-                        live[ln] = False
+                            sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[S_DSW]))
+                            sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, S_DSW, ln]))
+                            ay = abs(yl[S_Y])
+                            if ay > max_y[ln]:
+                                max_y[ln] = ay
+                            while ie[ln] < nenv and tp >= ie[ln] * env_dt - eps_t:
+                                env[ln, ie[ln]] = max_y[ln]
+                                ie[ln] += 1
+                            if history:
+                                _write_row(hist[ln], k, yl, al)
+                            rows[ln] = k + 1
+                        speed = math.sqrt(yl[S_U] * yl[S_U] + yl[S_V] * yl[S_V])
+                        if sml[K_T_STOP] == np.inf and speed <= STOP_SPEED:
+                            sml[K_T_STOP] = tp
+                            if sp_prev[ln] > STOP_SPEED:
+                                sml[K_T_STOP] = t_prev[ln] + (tp - t_prev[ln]) * (
+                                    (sp_prev[ln] - STOP_SPEED) / (sp_prev[ln] - speed)
+                                )
+                        sp_prev[ln] = speed
+                        t_prev[ln] = tp
+                        if evl[E_SLOW] < 0.0 and (
+                            abs(yl[S_U]) < u_reg or speed - half_d * abs(yl[S_R]) < u_reg
+                        ):
+                            evl[E_SLOW] = tp
+                        vm = v_min[ln]
+                        if tp >= t_b:  # braking: against the speed the demand alone leaves
+                            v0 = speeds[ln]
+                            u_cmd = max(min(u_t, v0), v0 - a_b * (tp - t_b))
+                            vm = min(f_min * u_cmd, u_cmd - abs(scales[ln]) * vg_peak)
+                        if abs(al[A_BODY_BETA]) > spin_beta or speed < vm:
+                            status[ln] = STATUS_SPIN
+                            evl[E_SPIN] = tp
+                            if s != 0 or lp != 0:  # the state enters the maxima, not the rows
+                                fill_brake_slips(al, p)
+                                _monitor(tp, yl, al, sml, evl)
+                                _lane_monitor(
+                                    tp, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W],
+                                    dp[ln, D_FRONT], dp[ln, D_REAR],
+                                )  # fmt: skip
+                                sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[S_DSW]))
+                                sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, S_DSW, ln]))
+                                max_y[ln] = max(max_y[ln], abs(yl[S_Y]))
+                            stop[ln] = True
+                            live[ln] = False
+                            continue
+                        if last:
+                            stop[ln] = True
+                for ln in range(nl):  # the RK4 update of the lanes that took this part
+                    if stop[ln] or (part == 0 and not two[ln]):
                         continue
-                    if last:
-                        stop[ln] = True
-            for ln in range(nl):  # the RK4 update of the lanes that took this sub-step
-                if stop[ln]:
-                    continue
-                h6 = hh[ln] / 6.0
-                for i in range(NSTATE):
-                    y[i, ln] = y[i, ln] + h6 * (
-                        ks[0, i, ln] + 2.0 * ks[1, i, ln] + 2.0 * ks[2, i, ln] + ks[3, i, ln]
-                    )
+                    h6 = hpa[ln] / 6.0
+                    for i in range(NSTATE):
+                        y[i, ln] = y[i, ln] + h6 * (
+                            ks[0, i, ln] + 2.0 * ks[1, i, ln] + 2.0 * ks[2, i, ln] + ks[3, i, ln]
+                        )
         anyl = False
         for ln in range(nl):
             if live[ln] and status[ln] != STATUS_OK:
@@ -931,7 +1020,7 @@ def run_block(
         sml[K_STATUS] = status[ln]
         sml[K_N_ROWS] = rows[ln]
         sml[K_MAX_NSUB] = max_nk[ln]
-        sml[K_N_BRAKE_SHORT] = 0.0
+        sml[K_N_BRAKE_SHORT] = cnt[4, ln]
         sml[K_T_DETECT] = t_detect[ln]
         if sml[K_LANE_MAX_OVER] == -np.inf:
             sml[K_LANE_MAX_OVER] = 0.0
@@ -939,10 +1028,10 @@ def run_block(
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def run_batch_lanes(
-    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp, bp
 ):
-    """:func:`quakedrive.kernel.run_batch` (no braking) on the lane kernel: blocks of LANES
-    cases in parallel (the last block padded: masked lanes, no output); ``hist`` as there."""
+    """:func:`quakedrive.kernel.run_batch` on the lane kernel (the same arguments): blocks of
+    LANES cases in parallel (the last block padded: masked lanes, no output)."""
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
     if dp.shape[0] != scales.size or dp.shape[1] != ND:
@@ -956,12 +1045,11 @@ def run_batch_lanes(
         hb = hist[c0:c1] if history else hist
         run_block(
             gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt, history,
-            hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1],
+            hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp,
         )  # fmt: skip
 
 
-def lanes_apply(p: np.ndarray, dp: np.ndarray, bp: np.ndarray) -> bool:
-    """Whether a batch runs on the lane kernel: the open loop or a driver (any rows), no
-    braking, no fixed slip ratio, at least one loop iteration.  ``dp`` is not needed (every
-    driver runs in lanes) but kept in the signature for the callers."""
-    return not bp[0] < np.inf and p[P_SLIP] == 0.0 and p[P_MAXIT] >= 1
+def lanes_apply(p: np.ndarray) -> bool:
+    """Whether a batch runs on the lane kernel: any driver and any braking, without a fixed
+    slip ratio (Eq. 10 calls exp) and with at least one loop iteration."""
+    return p[P_SLIP] == 0.0 and p[P_MAXIT] >= 1

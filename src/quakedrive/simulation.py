@@ -122,7 +122,7 @@ def _scales(scales) -> np.ndarray:
     return out
 
 
-#: run the open loop on the lane kernel (False: the scalar kernel for everything;
+#: run batches on the lane kernel (False: the scalar kernel for everything;
 #: the benchmark and the agreement tests switch it)
 USE_LANES = True
 #: fewest cases for the lane kernel: a block of LANES = 8 costs about the same however many of
@@ -153,14 +153,14 @@ def _run(
     speeds = speeds_kmh / 3.6
     dp = pack_drivers(drv, veh, speeds_kmh, LANE_WIDTH_M, warning_time_s=t_warn)
     chunk = ncase if progress is None else max(1, min(ncase, 256))
-    lanes = USE_LANES and ncase >= MIN_LANE_CASES and lanes_apply(p, dp, bp)
+    lanes = USE_LANES and ncase >= MIN_LANE_CASES and lanes_apply(p)
     for i0 in range(0, ncase, chunk):
         i1 = min(ncase, i0 + chunk)
         h = hist[i0:i1] if history else hist
-        if lanes:  # the open loop: cases in SIMD lanes (quakedrive.lanes)
+        if lanes:  # cases in SIMD lanes (quakedrive.lanes): open loop, driver, braking
             run_batch_lanes(
                 gx, gy, gz, dt, nsub, scales[i0:i1], speeds[i0:i1], vg_peak, p, env_dt,
-                history, h, summ[i0:i1], env[i0:i1], ev[i0:i1], dp[i0:i1],
+                history, h, summ[i0:i1], env[i0:i1], ev[i0:i1], dp[i0:i1], bp,
             )  # fmt: skip
             if progress is not None:
                 progress(i1, ncase, "simulating")
