@@ -53,8 +53,12 @@ def atan(x: float) -> float:
     a = abs(x)
     big = a > _T3P8
     mid = a > 0.66
-    # the reduced argument and the offset; the unselected quotients may be inf/nan, unused
-    t = -1.0 / a if big else ((a - 1.0) / (a + 1.0) if mid else a)
+    # the reduced argument and the offset: the numerator and denominator are selected and
+    # divided once (-1/a, (a - 1)/(a + 1) or a/1 = a exactly: atan_scalar's quotients, bit for
+    # bit), so one division instead of two computed and one thrown away
+    tn = -1.0 if big else (a - 1.0 if mid else a)
+    td = a if big else (a + 1.0 if mid else 1.0)
+    t = tn / td
     y0 = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
     lo = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
     z = t * t
