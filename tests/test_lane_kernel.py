@@ -215,3 +215,45 @@ def test_a_driver_batch_runs_in_lanes_and_equals_the_scalar_kernel():
             assert np.array_equal(b[col], v, equal_nan=True), col
         else:
             assert np.array_equal(b[col], v), col
+
+
+def test_each_lane_of_an_evaluation_equals_the_scalar_evaluation_bit_for_bit():
+    """eval_lanes with lanes that need different numbers of loop iterations (cold and warm
+    starts, standstill, a hard transverse shake) and one masked lane: every active lane's
+    derivative and aux equal model.derivatives on that lane alone, bit for bit (a lane that has
+    converged re-evaluates its last iterate while the others iterate on); the masked lane
+    keeps its aux."""
+    import quakedrive.lanes as LN
+    from quakedrive import model as M
+    from quakedrive.vehicle import get_vehicle
+
+    n = LN.LANES
+    p = M.pack_parameters(get_vehicle("sedan"), 1e-12, 50, slip_speed_floor=M.SLIP_SPEED_FLOOR)
+    rng = np.random.default_rng(3)
+    y = np.zeros((M.NSTATE, n))
+    y[M.S_U] = rng.uniform(0.0, 35.0, n)
+    y[M.S_U, 1] = 0.0  # standstill
+    y[M.S_V] = rng.uniform(-1.5, 1.5, n)
+    y[M.S_R] = rng.uniform(-0.4, 0.4, n)
+    y[M.S_PSI] = rng.uniform(-0.5, 0.5, n)
+    y[M.S_Z1] = rng.uniform(-0.01, 0.01, n)
+    g = rng.uniform(-9.0, 9.0, (3, n))
+    aux0 = np.zeros((M.NAUX, n))
+    aux0[M.A_DELTA_NEXT] = rng.uniform(-0.01, 0.01, n) * (np.arange(n) % 2)  # cold/warm
+    aux0[:, n - 1] = 7.0  # the masked lane
+    wk = np.zeros(LN.NW * n)
+    rows = wk.reshape((LN.NW, n))
+    rows[LN.R_YT : LN.R_YT + M.NSTATE] = y
+    rows[LN.R_G : LN.R_G + 3] = g
+    rows[LN.R_AUX : LN.R_AUX + M.NAUX] = aux0
+    rows[LN.R_ACT, : n - 1] = 1.0
+    LN.eval_lanes(wk, tuple(p))
+    iters = rows[LN.R_AUX + M.A_ITER, : n - 1]
+    assert len(set(iters)) > 2, iters  # the lanes did converge at different iterations
+    for ln in range(n - 1):
+        out = np.zeros(M.NSTATE)
+        aux = aux0[:, ln].copy()
+        M.derivatives(y[:, ln].copy(), g[0, ln], g[1, ln], g[2, ln], p, out, aux)
+        assert np.array_equal(rows[LN.R_DS : LN.R_DS + M.NSTATE, ln], out, equal_nan=True), ln
+        assert np.array_equal(rows[LN.R_AUX : LN.R_AUX + M.NAUX, ln], aux, equal_nan=True), ln
+    assert np.array_equal(rows[LN.R_AUX : LN.R_AUX + M.NAUX, n - 1], aux0[:, n - 1])

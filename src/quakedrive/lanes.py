@@ -189,9 +189,12 @@ drop_stale_cache(
 
 #: cases per block (the SIMD width is the compiler's: 4 doubles in a ymm register here)
 LANES = 8
-#: rows of the loop-iteration scratch q[NQ, LANES] (the outputs of model.loop_iteration)
-NQ = 41
+#: rows of the loop-iteration scratch q[NQ, LANES]: the 41 outputs of model.loop_iteration,
+#: then the a_LT, a_TR the last iteration was evaluated at (its delta is output 13)
+NQ = 43
 Q_DONE = 12
+Q_ALT_IN = 41
+Q_ATR_IN = 42
 #: rows of the fixed part c[NC, LANES] of an evaluation
 NC = 20
 #: the work array of a block: rows of LANES values at fixed offsets, one array so that the
@@ -345,6 +348,8 @@ def eval_lanes(wk, p) -> None:
         wk[(R_Q + 38) * LANES + ln] = fpx12
         wk[(R_Q + 39) * LANES + ln] = fpy12
         wk[(R_Q + 40) * LANES + ln] = short
+        wk[(R_Q + Q_ALT_IN) * LANES + ln] = wk[(R_AUX + A_ALT_NEXT) * LANES + ln]
+        wk[(R_Q + Q_ATR_IN) * LANES + ln] = wk[(R_AUX + A_ATR_NEXT) * LANES + ln]
         wk[(R_C + 18) * LANES + ln] = 1.0 if done else 0.0  # converged
     it = 1
     while it < maxit:  # the vector iterates until its slowest lane has converged
@@ -355,7 +360,23 @@ def eval_lanes(wk, p) -> None:
             break
         it += 1
         for ln in range(LANES):
+            # a lane that has converged (or is masked) evaluates its last iterate again: the
+            # same inputs through the same operations give the same outputs bit for bit, so
+            # the outputs are stored without a select per row (three selects on the inputs)
             run = wk[(R_Q + Q_DONE) * LANES + ln] == 0.0
+            # (every load unconditional, then a select: a load under a condition is a
+            # masked load, or keeps the loop from being vectorised)
+            q0, q1, q2 = (
+                wk[(R_Q + 0) * LANES + ln],
+                wk[(R_Q + 1) * LANES + ln],
+                wk[(R_Q + 2) * LANES + ln],
+            )
+            u0 = wk[(R_Q + 13) * LANES + ln]
+            u1 = wk[(R_Q + Q_ALT_IN) * LANES + ln]
+            u2 = wk[(R_Q + Q_ATR_IN) * LANES + ln]
+            d_in = q0 if run else u0
+            alt_in = q1 if run else u1
+            atr_in = q2 if run else u2
             out = loop_iteration(
                 wk[(R_C + 0) * LANES + ln],
                 wk[(R_C + 1) * LANES + ln],
@@ -371,9 +392,9 @@ def eval_lanes(wk, p) -> None:
                 wk[(R_C + 11) * LANES + ln],
                 wk[(R_DD) * LANES + ln],
                 0.0,
-                wk[(R_Q + 0) * LANES + ln],
-                wk[(R_Q + 1) * LANES + ln],
-                wk[(R_Q + 2) * LANES + ln],
+                d_in,
+                alt_in,
+                atr_in,
                 wk[(R_Q + 3) * LANES + ln],
                 wk[(R_Q + 4) * LANES + ln],
                 wk[(R_Q + 5) * LANES + ln],
@@ -392,44 +413,44 @@ def eval_lanes(wk, p) -> None:
                 alt_sum, atr_sum, w11, w12, w21, w22, fy11, fy12, fy21, fy22, fx11, fx12, fx21,
                 fx22, d11, d12, d21, d22, s11, s12, s21, s22, fpx11, fpy11, fpx12, fpy12, short,
             ) = out  # fmt: skip
-            wk[(R_Q + 0) * LANES + ln] = delta if run else wk[(R_Q + 0) * LANES + ln]
-            wk[(R_Q + 1) * LANES + ln] = alt if run else wk[(R_Q + 1) * LANES + ln]
-            wk[(R_Q + 2) * LANES + ln] = atr if run else wk[(R_Q + 2) * LANES + ln]
-            wk[(R_Q + 12) * LANES + ln] = (
-                (1.0 if done else 0.0) if run else wk[(R_Q + 12) * LANES + ln]
-            )
-            wk[(R_Q + 13) * LANES + ln] = delta_used if run else wk[(R_Q + 13) * LANES + ln]
-            wk[(R_Q + 14) * LANES + ln] = alt_sum if run else wk[(R_Q + 14) * LANES + ln]
-            wk[(R_Q + 15) * LANES + ln] = atr_sum if run else wk[(R_Q + 15) * LANES + ln]
-            wk[(R_Q + 16) * LANES + ln] = w11 if run else wk[(R_Q + 16) * LANES + ln]
-            wk[(R_Q + 17) * LANES + ln] = w12 if run else wk[(R_Q + 17) * LANES + ln]
-            wk[(R_Q + 18) * LANES + ln] = w21 if run else wk[(R_Q + 18) * LANES + ln]
-            wk[(R_Q + 19) * LANES + ln] = w22 if run else wk[(R_Q + 19) * LANES + ln]
-            wk[(R_Q + 20) * LANES + ln] = fy11 if run else wk[(R_Q + 20) * LANES + ln]
-            wk[(R_Q + 21) * LANES + ln] = fy12 if run else wk[(R_Q + 21) * LANES + ln]
-            wk[(R_Q + 22) * LANES + ln] = fy21 if run else wk[(R_Q + 22) * LANES + ln]
-            wk[(R_Q + 23) * LANES + ln] = fy22 if run else wk[(R_Q + 23) * LANES + ln]
-            wk[(R_Q + 24) * LANES + ln] = fx11 if run else wk[(R_Q + 24) * LANES + ln]
-            wk[(R_Q + 25) * LANES + ln] = fx12 if run else wk[(R_Q + 25) * LANES + ln]
-            wk[(R_Q + 26) * LANES + ln] = fx21 if run else wk[(R_Q + 26) * LANES + ln]
-            wk[(R_Q + 27) * LANES + ln] = fx22 if run else wk[(R_Q + 27) * LANES + ln]
-            wk[(R_Q + 28) * LANES + ln] = d11 if run else wk[(R_Q + 28) * LANES + ln]
-            wk[(R_Q + 29) * LANES + ln] = d12 if run else wk[(R_Q + 29) * LANES + ln]
-            wk[(R_Q + 30) * LANES + ln] = d21 if run else wk[(R_Q + 30) * LANES + ln]
-            wk[(R_Q + 31) * LANES + ln] = d22 if run else wk[(R_Q + 31) * LANES + ln]
-            wk[(R_Q + 32) * LANES + ln] = s11 if run else wk[(R_Q + 32) * LANES + ln]
-            wk[(R_Q + 33) * LANES + ln] = s12 if run else wk[(R_Q + 33) * LANES + ln]
-            wk[(R_Q + 34) * LANES + ln] = s21 if run else wk[(R_Q + 34) * LANES + ln]
-            wk[(R_Q + 35) * LANES + ln] = s22 if run else wk[(R_Q + 35) * LANES + ln]
-            wk[(R_Q + 36) * LANES + ln] = fpx11 if run else wk[(R_Q + 36) * LANES + ln]
-            wk[(R_Q + 37) * LANES + ln] = fpy11 if run else wk[(R_Q + 37) * LANES + ln]
-            wk[(R_Q + 38) * LANES + ln] = fpx12 if run else wk[(R_Q + 38) * LANES + ln]
-            wk[(R_Q + 39) * LANES + ln] = fpy12 if run else wk[(R_Q + 39) * LANES + ln]
-            wk[(R_Q + 40) * LANES + ln] = short if run else wk[(R_Q + 40) * LANES + ln]
+            wk[(R_Q + 0) * LANES + ln] = delta
+            wk[(R_Q + 1) * LANES + ln] = alt
+            wk[(R_Q + 2) * LANES + ln] = atr
+            # (rows 3-11, -J^-1, pass through unchanged)
+            wk[(R_Q + 12) * LANES + ln] = (1.0 if done else 0.0) if run else 1.0
+            wk[(R_Q + 13) * LANES + ln] = delta_used
+            wk[(R_Q + 14) * LANES + ln] = alt_sum
+            wk[(R_Q + 15) * LANES + ln] = atr_sum
+            wk[(R_Q + 16) * LANES + ln] = w11
+            wk[(R_Q + 17) * LANES + ln] = w12
+            wk[(R_Q + 18) * LANES + ln] = w21
+            wk[(R_Q + 19) * LANES + ln] = w22
+            wk[(R_Q + 20) * LANES + ln] = fy11
+            wk[(R_Q + 21) * LANES + ln] = fy12
+            wk[(R_Q + 22) * LANES + ln] = fy21
+            wk[(R_Q + 23) * LANES + ln] = fy22
+            wk[(R_Q + 24) * LANES + ln] = fx11
+            wk[(R_Q + 25) * LANES + ln] = fx12
+            wk[(R_Q + 26) * LANES + ln] = fx21
+            wk[(R_Q + 27) * LANES + ln] = fx22
+            wk[(R_Q + 28) * LANES + ln] = d11
+            wk[(R_Q + 29) * LANES + ln] = d12
+            wk[(R_Q + 30) * LANES + ln] = d21
+            wk[(R_Q + 31) * LANES + ln] = d22
+            wk[(R_Q + 32) * LANES + ln] = s11
+            wk[(R_Q + 33) * LANES + ln] = s12
+            wk[(R_Q + 34) * LANES + ln] = s21
+            wk[(R_Q + 35) * LANES + ln] = s22
+            wk[(R_Q + 36) * LANES + ln] = fpx11
+            wk[(R_Q + 37) * LANES + ln] = fpy11
+            wk[(R_Q + 38) * LANES + ln] = fpx12
+            wk[(R_Q + 39) * LANES + ln] = fpy12
+            wk[(R_Q + 40) * LANES + ln] = short
+            wk[(R_Q + Q_ALT_IN) * LANES + ln] = alt_in
+            wk[(R_Q + Q_ATR_IN) * LANES + ln] = atr_in
             wk[(R_C + 17) * LANES + ln] = wk[(R_C + 17) * LANES + ln] + (1.0 if run else 0.0)
-            wk[(R_C + 18) * LANES + ln] = (
-                (1.0 if done else 0.0) if run else wk[(R_C + 18) * LANES + ln]
-            )
+            o_ = wk[(R_C + 18) * LANES + ln]
+            wk[(R_C + 18) * LANES + ln] = (1.0 if done else 0.0) if run else o_
     for ln in range(LANES):  # the rest of evaluate: roll, vertical, yaw, the derivative
         a = wk[(R_ACT) * LANES + ln] != 0.0
         u = wk[(R_YT + S_U) * LANES + ln]
@@ -493,72 +514,60 @@ def eval_lanes(wk, p) -> None:
         wk[(R_DS + 12) * LANES + ln] = 0.0
         wk[(R_DS + 13) * LANES + ln] = 0.0
         du = wk[(R_Q + 13) * LANES + ln]
-        wk[(R_AUX + A_DELTA) * LANES + ln] = du if a else wk[(R_AUX + A_DELTA) * LANES + ln]
-        wk[(R_AUX + A_ALT) * LANES + ln] = alt if a else wk[(R_AUX + A_ALT) * LANES + ln]
-        wk[(R_AUX + A_ATR) * LANES + ln] = atr if a else wk[(R_AUX + A_ATR) * LANES + ln]
+        o_ = wk[(R_AUX + A_DELTA) * LANES + ln]
+        wk[(R_AUX + A_DELTA) * LANES + ln] = du if a else o_
+        o_ = wk[(R_AUX + A_ALT) * LANES + ln]
+        wk[(R_AUX + A_ALT) * LANES + ln] = alt if a else o_
+        o_ = wk[(R_AUX + A_ATR) * LANES + ln]
+        wk[(R_AUX + A_ATR) * LANES + ln] = atr if a else o_
         for i in range(4):
-            wk[(R_AUX + A_W + i) * LANES + ln] = (
-                wk[(R_Q + 16 + i) * LANES + ln] if a else wk[(R_AUX + A_W + i) * LANES + ln]
-            )
-            wk[(R_AUX + A_FY + i) * LANES + ln] = (
-                wk[(R_Q + 20 + i) * LANES + ln] if a else wk[(R_AUX + A_FY + i) * LANES + ln]
-            )
-            wk[(R_AUX + A_FX + i) * LANES + ln] = (
-                wk[(R_Q + 24 + i) * LANES + ln] if a else wk[(R_AUX + A_FX + i) * LANES + ln]
-            )
-            wk[(R_AUX + A_DPK + i) * LANES + ln] = (
-                wk[(R_Q + 28 + i) * LANES + ln] if a else wk[(R_AUX + A_DPK + i) * LANES + ln]
-            )
-            wk[(R_AUX + A_SAT + i) * LANES + ln] = (
-                wk[(R_Q + 32 + i) * LANES + ln] if a else wk[(R_AUX + A_SAT + i) * LANES + ln]
-            )
-            wk[(R_AUX + A_FP + i) * LANES + ln] = (
-                wk[(R_Q + 36 + i) * LANES + ln] if a else wk[(R_AUX + A_FP + i) * LANES + ln]
-            )
-            wk[(R_AUX + A_SLIP + i) * LANES + ln] = (
-                p[P_SLIP] if a else wk[(R_AUX + A_SLIP + i) * LANES + ln]
-            )
-        wk[(R_AUX + A_BETA) * LANES + ln] = (
-            wk[(R_C + 0) * LANES + ln] - du if a else wk[(R_AUX + A_BETA) * LANES + ln]
-        )
-        wk[(R_AUX + A_BETA + 1) * LANES + ln] = (
-            wk[(R_C + 1) * LANES + ln] - du if a else wk[(R_AUX + A_BETA + 1) * LANES + ln]
-        )
-        wk[(R_AUX + A_BETA + 2) * LANES + ln] = (
-            wk[(R_C + 2) * LANES + ln] if a else wk[(R_AUX + A_BETA + 2) * LANES + ln]
-        )
-        wk[(R_AUX + A_BETA + 3) * LANES + ln] = (
-            wk[(R_C + 3) * LANES + ln] if a else wk[(R_AUX + A_BETA + 3) * LANES + ln]
-        )
-        wk[(R_AUX + A_ITER) * LANES + ln] = (
-            wk[(R_C + 17) * LANES + ln] if a else wk[(R_AUX + A_ITER) * LANES + ln]
-        )
-        wk[(R_AUX + A_CONV) * LANES + ln] = (
-            wk[(R_C + 18) * LANES + ln] if a else wk[(R_AUX + A_CONV) * LANES + ln]
-        )
-        wk[(R_AUX + A_H) * LANES + ln] = h if a else wk[(R_AUX + A_H) * LANES + ln]
-        wk[(R_AUX + A_PHI) * LANES + ln] = phi_out if a else wk[(R_AUX + A_PHI) * LANES + ln]
+            o_ = wk[(R_AUX + A_W + i) * LANES + ln]
+            wk[(R_AUX + A_W + i) * LANES + ln] = wk[(R_Q + 16 + i) * LANES + ln] if a else o_
+            o_ = wk[(R_AUX + A_FY + i) * LANES + ln]
+            wk[(R_AUX + A_FY + i) * LANES + ln] = wk[(R_Q + 20 + i) * LANES + ln] if a else o_
+            o_ = wk[(R_AUX + A_FX + i) * LANES + ln]
+            wk[(R_AUX + A_FX + i) * LANES + ln] = wk[(R_Q + 24 + i) * LANES + ln] if a else o_
+            o_ = wk[(R_AUX + A_DPK + i) * LANES + ln]
+            wk[(R_AUX + A_DPK + i) * LANES + ln] = wk[(R_Q + 28 + i) * LANES + ln] if a else o_
+            o_ = wk[(R_AUX + A_SAT + i) * LANES + ln]
+            wk[(R_AUX + A_SAT + i) * LANES + ln] = wk[(R_Q + 32 + i) * LANES + ln] if a else o_
+            o_ = wk[(R_AUX + A_FP + i) * LANES + ln]
+            wk[(R_AUX + A_FP + i) * LANES + ln] = wk[(R_Q + 36 + i) * LANES + ln] if a else o_
+            o_ = wk[(R_AUX + A_SLIP + i) * LANES + ln]
+            wk[(R_AUX + A_SLIP + i) * LANES + ln] = p[P_SLIP] if a else o_
+        o_ = wk[(R_AUX + A_BETA) * LANES + ln]
+        wk[(R_AUX + A_BETA) * LANES + ln] = wk[(R_C + 0) * LANES + ln] - du if a else o_
+        o_ = wk[(R_AUX + A_BETA + 1) * LANES + ln]
+        wk[(R_AUX + A_BETA + 1) * LANES + ln] = wk[(R_C + 1) * LANES + ln] - du if a else o_
+        o_ = wk[(R_AUX + A_BETA + 2) * LANES + ln]
+        wk[(R_AUX + A_BETA + 2) * LANES + ln] = wk[(R_C + 2) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_BETA + 3) * LANES + ln]
+        wk[(R_AUX + A_BETA + 3) * LANES + ln] = wk[(R_C + 3) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_ITER) * LANES + ln]
+        wk[(R_AUX + A_ITER) * LANES + ln] = wk[(R_C + 17) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_CONV) * LANES + ln]
+        wk[(R_AUX + A_CONV) * LANES + ln] = wk[(R_C + 18) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_H) * LANES + ln]
+        wk[(R_AUX + A_H) * LANES + ln] = h if a else o_
+        o_ = wk[(R_AUX + A_PHI) * LANES + ln]
+        wk[(R_AUX + A_PHI) * LANES + ln] = phi_out if a else o_
         th = pitch_angle(alt, m2, h, p[P_K2], p[P_LF], p[P_LR])  # (5)
-        wk[(R_AUX + A_THETA) * LANES + ln] = th if a else wk[(R_AUX + A_THETA) * LANES + ln]
-        wk[(R_AUX + A_BODY_BETA) * LANES + ln] = (
-            wk[(R_C + 14) * LANES + ln] if a else wk[(R_AUX + A_BODY_BETA) * LANES + ln]
-        )
-        wk[(R_AUX + A_SPEED) * LANES + ln] = (
-            wk[(R_C + 15) * LANES + ln] if a else wk[(R_AUX + A_SPEED) * LANES + ln]
-        )
-        wk[(R_AUX + A_DELTA_NEXT) * LANES + ln] = (
-            wk[(R_Q + 0) * LANES + ln] if a else wk[(R_AUX + A_DELTA_NEXT) * LANES + ln]
-        )
-        wk[(R_AUX + A_ALT_NEXT) * LANES + ln] = (
-            wk[(R_Q + 1) * LANES + ln] if a else wk[(R_AUX + A_ALT_NEXT) * LANES + ln]
-        )
-        wk[(R_AUX + A_ATR_NEXT) * LANES + ln] = (
-            wk[(R_Q + 2) * LANES + ln] if a else wk[(R_AUX + A_ATR_NEXT) * LANES + ln]
-        )
-        wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln] = (
-            wk[(R_Q + 40) * LANES + ln] if a else wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln]
-        )
-        wk[(R_AUX + A_ADEM) * LANES + ln] = 0.0 if a else wk[(R_AUX + A_ADEM) * LANES + ln]
+        o_ = wk[(R_AUX + A_THETA) * LANES + ln]
+        wk[(R_AUX + A_THETA) * LANES + ln] = th if a else o_
+        o_ = wk[(R_AUX + A_BODY_BETA) * LANES + ln]
+        wk[(R_AUX + A_BODY_BETA) * LANES + ln] = wk[(R_C + 14) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_SPEED) * LANES + ln]
+        wk[(R_AUX + A_SPEED) * LANES + ln] = wk[(R_C + 15) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_DELTA_NEXT) * LANES + ln]
+        wk[(R_AUX + A_DELTA_NEXT) * LANES + ln] = wk[(R_Q + 0) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_ALT_NEXT) * LANES + ln]
+        wk[(R_AUX + A_ALT_NEXT) * LANES + ln] = wk[(R_Q + 1) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_ATR_NEXT) * LANES + ln]
+        wk[(R_AUX + A_ATR_NEXT) * LANES + ln] = wk[(R_Q + 2) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln]
+        wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln] = wk[(R_Q + 40) * LANES + ln] if a else o_
+        o_ = wk[(R_AUX + A_ADEM) * LANES + ln]
+        wk[(R_AUX + A_ADEM) * LANES + ln] = 0.0 if a else o_
 
 
 @njit(cache=True, error_model="numpy")
