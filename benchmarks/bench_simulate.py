@@ -206,7 +206,8 @@ def main() -> None:
     for key in list(counts) + [f"{nc} scalar" for nc in big_counts]:
         t = cpu[key]
         nc = key if isinstance(key, int) else int(key.split()[0])
-        kern = "scalar" if isinstance(key, str) else "lanes"
+        # fewer than MIN_LANE_CASES cases run on the scalar kernel (compiled by the warm-up)
+        kern = "scalar" if isinstance(key, str) or nc < S.MIN_LANE_CASES else "lanes"
         per = t.median / nc
         ratio = f"{base.median / per:.0f}x" if base is not None else "n/a"
         rows.append(("1", f"{nc} ({kern})", str(t), f"{per * 1e3:.3f}", ratio,
