@@ -27,12 +27,26 @@ a[8] = 1.0
 S.simulate_batch(RoadMotion(0.01, a, a, a), scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
 """
 
+#: compiles the lane kernel's braking specialisation (lanes.run_batch_lanes(..., True))
+_LANE_BRAKING_WARMUP = """
+import numpy as np
+from quakedrive.motion import RoadMotion
+from quakedrive.simulation import simulate_batch
+a = np.zeros(64)
+a[8] = 1.0
+m = RoadMotion(0.01, a, a, a)
+braking = {"warning_time_s": 0.1, "decel_g": 0.3}
+kw = {"vehicle": "compact", "driver": "average", "braking": braking}
+simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, **kw)
+"""
+
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
-    """On a cold numba cache (a fresh clone), compile both kernels before the first test, in
-    two child processes at once (one per core), so that no test -- nor each Dask worker of a
-    sweep test -- compiles them again; on a warm cache nothing runs."""
+    """On a cold numba cache (a fresh clone), compile both kernels (and the lane kernel's
+    braking specialisation) before the first test, in child processes at once, so that no
+    test -- nor each Dask worker of a sweep test -- compiles them again; on a warm cache
+    nothing runs."""
     from quakedrive import kernel, lanes
     from quakedrive.numba_cache import CompileAhead, is_cached
     from quakedrive.studies.paper import _KERNEL_WARMUP
@@ -40,6 +54,7 @@ def compiled_kernels():
     jobs = []
     if not is_cached(lanes.run_batch_lanes):
         jobs.append(CompileAhead(_KERNEL_WARMUP))
+        jobs.append(CompileAhead(_LANE_BRAKING_WARMUP))
     if not is_cached(kernel.run_batch):
         jobs.append(CompileAhead(_SCALAR_WARMUP))
     for job in jobs:

@@ -166,7 +166,12 @@ def _run_kernels(motion, scales, speeds_kmh, dp, bp=None, history=False):
         )
         env_dt = (n - 1) * dt / 2.0
         args = (gx, gy, gz, dt, 4, sc, sp, vg, p, env_dt, history, hist, summ, env, ev, dp)
-        (run_batch_lanes if lanes else K.run_batch)(*args, bp)
+        if not lanes:
+            K.run_batch(*args, bp)
+        elif bp[0] < np.inf:
+            run_batch_lanes(*args, bp, True)
+        else:
+            run_batch_lanes(*args, bp)
         out.append((summ, env, ev, hist) if history else (summ, env, ev))
     return out
 

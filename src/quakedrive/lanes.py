@@ -584,12 +584,33 @@ def eval_lanes(wk, p, braking=False) -> None:
 
 @njit(cache=True, error_model="numpy")
 def run_block(
-    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp, bp
+    gx,
+    gy,
+    gz,
+    dt,
+    nsub,
+    scales,
+    speeds,
+    vg_peak,
+    p,
+    env_dt,
+    history,
+    hist,
+    summ,
+    env,
+    ev,
+    dp,
+    bp,
+    with_braking=None,
 ):
     """Integrate up to LANES cases (open loop, driver, braking) together;
     :func:`quakedrive.kernel.run_case` for each of them (same arguments per case; ``scales``,
     ``speeds``, ``summ``, ``env``, ``ev``, ``dp`` and, in history mode, ``hist`` hold the
     block's cases, at most LANES; ``bp`` the braking parameters of every case).
+
+    ``with_braking`` is left out (None: numba prunes the braking branch before typing, so
+    only the open loop's :func:`eval_lanes` is compiled) unless ``bp`` brakes (then True);
+    :func:`run_batch_lanes` checks.
 
     Braking as in ``run_case``: from t_brake the demand :func:`brake_fade` of each lane's
     stage speed enters the loop (row R_AD); each lane's sub-step that contains t_brake is
@@ -813,10 +834,10 @@ def run_block(
                             ad[ln] = brake_fade(yt[S_U, ln], u_t, a_b, BRAKE_FADE_SPEED)
                     if act.sum() == 0.0:  # every lane is past its sub-steps or stopped
                         continue
-                    if braking:
-                        eval_lanes(wk, p, True)
-                    else:  # the open loop's specialisation (no braking code)
+                    if with_braking is None:  # the open loop's specialisation (no braking code)
                         eval_lanes(wk, p)
+                    else:
+                        eval_lanes(wk, p, True)
                     for ln in range(nl):
                         if act[ln] == 0.0:
                             continue
@@ -1037,14 +1058,38 @@ def run_block(
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def run_batch_lanes(
-    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp, bp
+    gx,
+    gy,
+    gz,
+    dt,
+    nsub,
+    scales,
+    speeds,
+    vg_peak,
+    p,
+    env_dt,
+    history,
+    hist,
+    summ,
+    env,
+    ev,
+    dp,
+    bp,
+    with_braking=None,
 ):
     """:func:`quakedrive.kernel.run_batch` on the lane kernel (the same arguments): blocks of
-    LANES cases in parallel (the last block padded: masked lanes, no output)."""
+    LANES cases in parallel (the last block padded: masked lanes, no output).
+
+    ``with_braking`` must be True when ``bp`` brakes (``bp[0] < inf``) and is left out
+    otherwise: numba prunes ``with_braking is None`` branches by the argument's type before
+    typing, so the two are separate compilations and a run that does not brake never
+    compiles the braking code (half a minute cold)."""
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
     if dp.shape[0] != scales.size or dp.shape[1] != ND:
         raise ValueError("dp must be (ncase, ND) (driver.pack.pack_drivers)")
+    if bp[0] < np.inf and with_braking is None:
+        raise ValueError("bp brakes: call run_batch_lanes with with_braking=True")
     pt = to_fixed_tuple(p, NPARAM)
     ncase = scales.size
     nblock = (ncase + LANES - 1) // LANES
@@ -1052,10 +1097,16 @@ def run_batch_lanes(
         c0 = b * LANES
         c1 = min(ncase, c0 + LANES)
         hb = hist[c0:c1] if history else hist
-        run_block(
-            gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt, history,
-            hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp,
-        )  # fmt: skip
+        if with_braking is None:
+            run_block(
+                gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt,
+                history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp,
+            )  # fmt: skip
+        else:
+            run_block(
+                gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt,
+                history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp, True,
+            )  # fmt: skip
 
 
 def lanes_apply(p: np.ndarray) -> bool:

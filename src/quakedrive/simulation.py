@@ -184,10 +184,12 @@ def _run(
         i1 = min(ncase, i0 + chunk)
         h = hist[i0:i1] if history else hist
         if lanes:  # cases in SIMD lanes (quakedrive.lanes): open loop, driver, braking
-            run_batch_lanes(
-                gx, gy, gz, dt, nsub, scales[i0:i1], speeds[i0:i1], vg_peak, p, env_dt,
-                history, h, summ[i0:i1], env[i0:i1], ev[i0:i1], dp[i0:i1], bp,
-            )  # fmt: skip
+            args = (gx, gy, gz, dt, nsub, scales[i0:i1], speeds[i0:i1], vg_peak, p, env_dt,
+                    history, h, summ[i0:i1], env[i0:i1], ev[i0:i1], dp[i0:i1], bp)  # fmt: skip
+            if bp[0] < np.inf:  # braking: its own compilation (lanes.run_batch_lanes)
+                run_batch_lanes(*args, True)
+            else:
+                run_batch_lanes(*args)
             if progress is not None:
                 progress(i1, ncase, "simulating")
             continue
