@@ -16,29 +16,32 @@ ROOT = Path(__file__).resolve().parents[1]
 RECORDS = Path(os.environ.get("QUAKEDRIVE_RECORDS", ROOT.parent / "shared" / "records"))
 
 
-#: compiles the scalar kernel (kernel.run_batch): one case with the lane kernel switched off
-_SCALAR_WARMUP = """
+#: a tiny three-component motion for the compile-ahead children below
+_TINY_MOTION = """
 import numpy as np
 from quakedrive import simulation as S
 from quakedrive.motion import RoadMotion
-S.USE_LANES = False
-a = np.zeros(64)
-a[8] = 1.0
-S.simulate_batch(RoadMotion(0.01, a, a, a), scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
-"""
-
-#: compiles the lane kernel's braking specialisation (lanes.run_batch_lanes(..., True))
-_LANE_BRAKING_WARMUP = """
-import numpy as np
-from quakedrive.motion import RoadMotion
-from quakedrive.simulation import simulate_batch
 a = np.zeros(64)
 a[8] = 1.0
 m = RoadMotion(0.01, a, a, a)
+"""
+#: compiles the scalar kernel (kernel.run_batch): one case with the lane kernel switched off
+_SCALAR_WARMUP = (
+    _TINY_MOTION
+    + """
+S.USE_LANES = False
+S.simulate_batch(m, scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
+"""
+)
+#: compiles the lane kernel's braking specialisation (lanes.run_batch_lanes(..., True))
+_LANE_BRAKING_WARMUP = (
+    _TINY_MOTION
+    + """
 braking = {"warning_time_s": 0.1, "decel_g": 0.3}
 kw = {"vehicle": "compact", "driver": "average", "braking": braking}
-simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, **kw)
+S.simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, **kw)
 """
+)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -366,6 +366,20 @@ def _lane_monitor(t, y, summ, lane_half, half_w, front, rear) -> None:
 
 
 @njit(cache=True, error_model="numpy")
+def _monitor_point(t, y, aux, summ, ev, dp, sw_rate, p) -> None:
+    """Everything a monitored point updates, in both kernels (a record sample, and the point
+    where a case spins out): the slips of the braking wheels (in ``aux``), the maxima and
+    events (:func:`_monitor`), the lane (:func:`_lane_monitor`, the footprint from the
+    driver row ``dp``), the steering-wheel angle's and rate's maxima (``sw_rate`` [rad/s],
+    the state derivative's)."""
+    fill_brake_slips(aux, p)
+    _monitor(t, y, aux, summ, ev)
+    _lane_monitor(t, y, summ, dp[D_LANE_HALF], dp[D_HALF_W], dp[D_FRONT], dp[D_REAR])
+    summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
+    summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(sw_rate))
+
+
+@njit(cache=True, error_model="numpy")
 def _write_row(hist, row, y, aux) -> None:
     for i in range(NSTATE):
         hist[row, i] = y[i]
@@ -489,10 +503,6 @@ def run_case(
     half_d = 0.5 * p[P_D]
     # -- the driver (read once; nothing of it runs when drv is False)
     drv = dp[D_ACTIVE] != 0.0
-    lane_half = dp[D_LANE_HALF]
-    half_w = dp[D_HALF_W]
-    body_front = dp[D_FRONT]
-    body_rear = dp[D_REAR]
     tau = dp[D_TAU]
     inv_ratio = 1.0 / dp[D_RATIO] if drv else 0.0
     d_near = dp[D_NEAR]
@@ -747,11 +757,7 @@ def run_case(
                             stop = True
                             break
                         if s == 0 and part == 0:  # a record sample: monitor, envelope, history
-                            fill_brake_slips(aux, p)
-                            _monitor(t, y, aux, summ, ev)
-                            _lane_monitor(t, y, summ, lane_half, half_w, body_front, body_rear)
-                            summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
-                            summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(ks[0, S_DSW]))
+                            _monitor_point(t, y, aux, summ, ev, dp, ks[0, S_DSW], p)
                             ay = abs(y[S_Y])
                             if ay > max_y:
                                 max_y = ay
@@ -784,11 +790,7 @@ def run_case(
                             status = STATUS_SPIN
                             ev[E_SPIN] = tp
                             if s != 0 or part != 0:  # the state enters the maxima, not the rows
-                                fill_brake_slips(aux, p)
-                                _monitor(tp, y, aux, summ, ev)
-                                _lane_monitor(tp, y, summ, lane_half, half_w, body_front, body_rear)
-                                summ[K_MAX_SW] = max(summ[K_MAX_SW], abs(y[S_DSW]))
-                                summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(ks[0, S_DSW]))
+                                _monitor_point(tp, y, aux, summ, ev, dp, ks[0, S_DSW], p)
                                 max_y = max(max_y, abs(y[S_Y]))
                             stop = True
                             break

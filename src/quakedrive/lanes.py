@@ -14,9 +14,9 @@ Per-lane step control: every lane keeps its own sub-step count for a record inte
 (:func:`quakedrive.kernel.substeps_of`); the block runs the largest, lanes past their own
 count are masked, so every lane integrates exactly the scalar kernel's steps and its result
 does not depend on which cases share its block.  Monitors, events and stops run per lane in
-scalar code after each evaluation, with the scalar kernel's functions (``_monitor``,
-``_lane_monitor``).  Lanes that have stopped (spin-out, failure) and the padding of a last
-block are masked and write nothing.
+scalar code after each evaluation, with the scalar kernel's functions (``_monitor_point``
+at the record samples and a spin-out).  Lanes that have stopped (spin-out, failure) and the
+padding of a last block are masked and write nothing.
 
 Scope: the open loop, the steering driver and braking (dynamic or quasi-static roll, any
 speed; summaries and histories) with the paper's tyre (no fixed slip ratio, whose
@@ -43,19 +43,15 @@ from quakedrive.driver.braking import BRAKE_FADE_SPEED, STOP_SPEED, brake_fade
 from quakedrive.driver.pack import (
     D_ACTIVE,
     D_FAR_T,
-    D_FRONT,
-    D_HALF_W,
     D_KFAR,
     D_KINT,
     D_KNEAR,
-    D_LANE_HALF,
     D_LEAD,
     D_NEAR,
     D_PHIMAX,
     D_RATEMAX,
     D_RATIO,
     D_REACT,
-    D_REAR,
     D_T_WARN,
     D_TAU,
     D_THR_ACC,
@@ -76,8 +72,6 @@ from quakedrive.kernel import (
     K_LANE_MAX_OVER,
     K_MAX_ITER,
     K_MAX_NSUB,
-    K_MAX_SW,
-    K_MAX_SW_RATE,
     K_MIN_W,
     K_N_BRAKE_SHORT,
     K_N_EVAL,
@@ -98,8 +92,7 @@ from quakedrive.kernel import (
     STEP_SAFETY,
     _delay_read,
     _init_summary,
-    _lane_monitor,
-    _monitor,
+    _monitor_point,
     _write_row,
     delay_slots,
     substeps_of,
@@ -168,7 +161,6 @@ from quakedrive.model import (
     S_Z2D,
     body_slip,
     cg_height,
-    fill_brake_slips,
     loop_iteration,
     loop_setup,
     pitch_angle,
@@ -967,14 +959,7 @@ def run_block(
                             al[i] = aux[i, ln]
                         sml = summ[ln]
                         if s == 0 and lp == 0:  # a record sample: monitor, envelope, history
-                            fill_brake_slips(al, p)
-                            _monitor(tp, yl, al, sml, evl)
-                            _lane_monitor(
-                                tp, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W],
-                                dp[ln, D_FRONT], dp[ln, D_REAR],
-                            )  # fmt: skip
-                            sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[S_DSW]))
-                            sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, S_DSW, ln]))
+                            _monitor_point(tp, yl, al, sml, evl, dp[ln], ks[0, S_DSW, ln], p)
                             ay = abs(yl[S_Y])
                             if ay > max_y[ln]:
                                 max_y[ln] = ay
@@ -1006,14 +991,7 @@ def run_block(
                             status[ln] = STATUS_SPIN
                             evl[E_SPIN] = tp
                             if s != 0 or lp != 0:  # the state enters the maxima, not the rows
-                                fill_brake_slips(al, p)
-                                _monitor(tp, yl, al, sml, evl)
-                                _lane_monitor(
-                                    tp, yl, sml, dp[ln, D_LANE_HALF], dp[ln, D_HALF_W],
-                                    dp[ln, D_FRONT], dp[ln, D_REAR],
-                                )  # fmt: skip
-                                sml[K_MAX_SW] = max(sml[K_MAX_SW], abs(yl[S_DSW]))
-                                sml[K_MAX_SW_RATE] = max(sml[K_MAX_SW_RATE], abs(ks[0, S_DSW, ln]))
+                                _monitor_point(tp, yl, al, sml, evl, dp[ln], ks[0, S_DSW, ln], p)
                                 max_y[ln] = max(max_y[ln], abs(yl[S_Y]))
                             stop[ln] = True
                             live[ln] = False
