@@ -386,7 +386,7 @@ def vertical_accelerations(z1, z1d, z2, z2d, zg, m1, m2, k1, k2, c1, c2, ft_max=
     return z1dd, z2dd
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def lateral_stiffness_bound(u, v, r, wmax, p) -> float:
     """Upper bound [1/s] on the fastest decay rate of the lateral and yaw modes at a state.
 
@@ -442,7 +442,7 @@ def pitch_angle(a_lt: float, m2: float, h: float, k2: float, lf: float, lr: floa
     return m2 * a_lt * h / (2.0 * (k2 / 4.0) * (lf * lf + lr * lr))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, with_slip=True):
     """One tyre with the slopes for the Newton step of :func:`solve_loop`.
 
@@ -521,7 +521,7 @@ def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, wit
     return -y, fx, torque, slope, d * k, sat, dy, dyw, dfxw, dsatw
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _longitudinal_load_slope(s: float, w: float, p: np.ndarray) -> float:
     """d/dW of the longitudinal Magic Formula (8a), (10) at slip ratio s [unit/unit].
 
@@ -552,7 +552,7 @@ def tyre_eval(beta: float, w_n: float, p: np.ndarray, want_slope: bool):
     return fy, fx, torque, slope, dpk, sat
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def brake_wheel(f_dem: float, w_n: float, w_sum: float, p):
     """One wheel's braking force under the driver's demand (docs/driver.md D11, D13).
 
@@ -585,7 +585,7 @@ def brake_wheel(f_dem: float, w_n: float, w_sum: float, p):
     return f, math.sqrt(1.0 - q * q), f_dem / w_sum, 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def brake_slip(fx_n: float, w_n: float, p) -> float:
     """Slip ratio [-] at which eq. (10) gives ``fx_n`` [N] on its rising branch (D12).
 
@@ -615,7 +615,7 @@ def brake_slip(fx_n: float, w_n: float, p) -> float:
     return -s if fx_n < 0.0 else s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def fill_brake_slips(aux, p) -> None:
     """Under braking (``aux[A_ADEM]`` != 0) write the slip ratio of each wheel that delivers
     its force ``aux[A_FX + i]`` at its load (D12, :func:`brake_slip`) into ``aux[A_SLIP + i]``.
@@ -629,7 +629,7 @@ def fill_brake_slips(aux, p) -> None:
             aux[A_SLIP + i] = brake_slip(aux[A_FX + i], aux[A_W + i], p)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def solve_loop(
     beta, vv, r, h, dw, gxl, gyl, p, delta0, alt0, atr0, wsus=0.0, delta_d=0.0, a_dem=0.0
 ):
@@ -727,7 +727,7 @@ def solve_loop(
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def loop_setup(beta, vv, r, h, dw, p):
     """What :func:`solve_loop` keeps fixed during its iteration: the slip angles (18) without
     the steer angle, the static loads less the vertical change (15) and the load slopes
@@ -749,7 +749,7 @@ def loop_setup(beta, vv, r, h, dw, p):
     return g11, g12, g21, g22, w0f, w0r, pl, pt
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def loop_iteration(
     g11, g12, g21, g22, w0f, w0r, pl, pt, h, gxl, gyl, wsus, delta_d, a_dem,
     delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, first, p, with_slip=True,
@@ -875,7 +875,7 @@ def loop_iteration(
     )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def evaluate(
     u,
     v,

@@ -47,7 +47,7 @@ _Q3 = 4.853903996359136964868e2
 _Q4 = 1.945506571482613964425e2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def atan(x: float) -> float:
     """arctan x [rad], branch-free (module docstring; max error 1 ulp, measured 0.86 ulp)."""
     a = abs(x)
@@ -68,7 +68,7 @@ def atan(x: float) -> float:
     return -r if x < 0.0 else r
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def atan_scalar(x: float) -> float:
     """:func:`atan` with branches instead of selects: the same operations on the taken path,
     so bit for bit the same result, but only one reduction is computed (faster in scalar code;
@@ -112,7 +112,7 @@ _C4 = -1.38888888888730564116e-3
 _C5 = 4.16666666666665929218e-2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def sin_cos(x: float):
     """(sin x, cos x), branch-free (module docstring; <= 2 ulp, <= 3e-16 absolute)."""
     n = math.floor(x * _TWO_OVER_PI + 0.5)
@@ -130,7 +130,7 @@ def sin_cos(x: float):
     return sv + nan0, cv + nan0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def sin(x: float) -> float:
     """sin x, branch-free (:func:`sin_cos`)."""
     return sin_cos(x)[0]
