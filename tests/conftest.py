@@ -33,7 +33,7 @@ S.USE_LANES = False
 S.simulate_batch(m, scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
 """
 )
-#: compiles the lane kernel's braking specialisation (lanes.run_batch_lanes(..., True))
+#: compiles the lane kernel's braking specialisation (lanes.run_block(..., True))
 _LANE_BRAKING_WARMUP = (
     _TINY_MOTION
     + """
@@ -55,7 +55,7 @@ def compiled_kernels():
     from quakedrive.studies.paper import _KERNEL_WARMUP
 
     jobs = []
-    if not is_cached(lanes.run_batch_lanes):
+    if not is_cached(lanes.run_block):
         jobs.append(CompileAhead(_KERNEL_WARMUP))
         jobs.append(CompileAhead(_LANE_BRAKING_WARMUP))
     if not is_cached(kernel.run_batch):

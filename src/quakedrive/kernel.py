@@ -217,7 +217,7 @@ def _init_summary(summ, ev, env) -> None:
     env[:] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _monitor(t, y, aux, summ, ev) -> None:
     """Update the running maxima and the first-occurrence events at time t."""
     summ[K_MAX_V] = max(summ[K_MAX_V], abs(y[S_V]))
@@ -270,7 +270,7 @@ def delay_slots(delay_s: float, spacing_s: float) -> int:
     return int(math.ceil(delay_s / spacing_s - 1e-9)) + 4
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _delay_read(rt, rv, nw, ic, tq, tol):
     """The perceived (theta_near, rate, theta_far, rate) at ``tq`` from the timed samples.
 
@@ -314,7 +314,7 @@ def _delay_read(rt, rv, nw, ic, tq, tol):
     return thn, rn, thf, rf, ic
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _lane_over(yy, psi, lane_half, half_w, front, rear) -> float:
     """Distance [m] of the body's outermost corner beyond a lane edge (< 0: inside): the
     footprint's corners (front, +-half_w), (-rear, +-half_w) at Y + x_b sin psi + y_b cos psi
@@ -329,7 +329,7 @@ def _lane_over(yy, psi, lane_half, half_w, front, rear) -> float:
     return max(left - lane_half, -lane_half - right)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _lane_monitor(t, y, summ, lane_half, half_w, front, rear) -> None:
     """Lane departure at time t (:func:`_lane_over`); the first crossing is interpolated
     linearly from the previous monitored point (as driver.outcomes.lane_departure).
@@ -365,7 +365,7 @@ def _lane_monitor(t, y, summ, lane_half, half_w, front, rear) -> None:
     summ[K_LANE_T_LAST] = t
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _monitor_point(t, y, aux, summ, ev, dp, sw_rate, p) -> None:
     """Everything a monitored point updates, in both kernels (a record sample, and the point
     where a case spins out): the slips of the braking wheels (in ``aux``), the maxima and
@@ -379,7 +379,7 @@ def _monitor_point(t, y, aux, summ, ev, dp, sw_rate, p) -> None:
     summ[K_MAX_SW_RATE] = max(summ[K_MAX_SW_RATE], abs(sw_rate))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _write_row(hist, row, y, aux) -> None:
     for i in range(NSTATE):
         hist[row, i] = y[i]
@@ -387,7 +387,7 @@ def _write_row(hist, row, y, aux) -> None:
         hist[row, NSTATE + j] = aux[HIST_AUX[j]]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def substeps(y, aux, nsub, dt, p) -> int:
     """RK4 sub-steps for the sample interval starting at state ``y``: ``nsub`` unless the
     lateral/yaw modes need more for stability.
@@ -404,7 +404,7 @@ def substeps(y, aux, nsub, dt, p) -> int:
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True)
 def substeps_of(u, v, r, w11, w12, w21, w22, nsub, dt, p) -> int:
     """:func:`substeps` from the values (u, v, r of the state, the four loads of the last
     evaluation): the one implementation, for the scalar and the lane kernel."""

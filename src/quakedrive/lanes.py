@@ -34,8 +34,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
-from numba.np.unsafe.ndarray import to_fixed_tuple
+from numba import njit
 
 from quakedrive import vecmath
 from quakedrive.driver import law
@@ -172,6 +171,7 @@ from quakedrive.model import (
     yaw_acceleration,
 )
 from quakedrive.numba_cache import drop_stale_cache
+from quakedrive.threads import parallel_for
 
 drop_stale_cache(
     __file__,
@@ -574,7 +574,7 @@ def eval_lanes(wk, p, braking=False) -> None:
         wk[(R_AUX + A_ADEM) * LANES + ln] = 0.0 if a else o_
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_block(
     gx,
     gy,
@@ -1034,57 +1034,47 @@ def run_block(
             sml[K_LANE_MAX_OVER] = 0.0
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
 def run_batch_lanes(
-    gx,
-    gy,
-    gz,
-    dt,
-    nsub,
-    scales,
-    speeds,
-    vg_peak,
-    p,
-    env_dt,
-    history,
-    hist,
-    summ,
-    env,
-    ev,
-    dp,
-    bp,
-    with_braking=None,
-):
+    gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp,
+    bp, with_braking=None,
+):  # fmt: skip
     """:func:`quakedrive.kernel.run_batch` on the lane kernel (the same arguments): blocks of
-    LANES cases in parallel (the last block padded: masked lanes, no output).
+    LANES cases (the last block padded: masked lanes, no output), shared out among
+    ``numba.get_num_threads()`` threads (:func:`quakedrive.threads.parallel_for`).
+
+    A plain Python loop over :func:`run_block` (compiled ``nogil``), not a numba ``prange``:
+    a parallel numba function is one more compilation of the whole kernel (its own typing and
+    an O3 pass over the linked block code: ~5 s of a cold compile of ~24 s,
+    docs/performance.md), and a block (8 cases x the record) runs for milliseconds, so one
+    Python call per block costs nothing measurable.  Each block writes only its own rows, so
+    the numbers do not depend on the thread count or on which thread runs a block.
 
     ``with_braking`` must be True when ``bp`` brakes (``bp[0] < inf``) and is left out
     otherwise: numba prunes ``with_braking is None`` branches by the argument's type before
-    typing, so the two are separate compilations and a run that does not brake never
-    compiles the braking code (half a minute cold)."""
+    typing, so the two are separate compilations of :func:`run_block` and a run that does not
+    brake never compiles the braking code (half a minute cold)."""
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
     if dp.shape[0] != scales.size or dp.shape[1] != ND:
         raise ValueError("dp must be (ncase, ND) (driver.pack.pack_drivers)")
     if bp[0] < np.inf and with_braking is None:
         raise ValueError("bp brakes: call run_batch_lanes with with_braking=True")
-    pt = to_fixed_tuple(p, NPARAM)
+    # the parameters as a tuple of scalars: passed by value into the model functions, so the
+    # hot loop does no reference counting on an array
+    pt = tuple(float(x) for x in p)
     ncase = scales.size
-    nblock = (ncase + LANES - 1) // LANES
-    for b in prange(nblock):
+    extra = () if with_braking is None else (True,)
+
+    def block(b: int) -> None:
         c0 = b * LANES
         c1 = min(ncase, c0 + LANES)
         hb = hist[c0:c1] if history else hist
-        if with_braking is None:
-            run_block(
-                gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt,
-                history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp,
-            )  # fmt: skip
-        else:
-            run_block(
-                gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt,
-                history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp, True,
-            )  # fmt: skip
+        run_block(
+            gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt,
+            history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp, *extra,
+        )  # fmt: skip
+
+    parallel_for((ncase + LANES - 1) // LANES, block)
 
 
 def lanes_apply(p: np.ndarray) -> bool:

@@ -74,7 +74,7 @@ def near_far_angles(y: float, psi: float, u: float, near_distance_m: float, far_
     return point_angle(y, psi, near_distance_m), point_angle(y, psi, df)
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=True)
 def near_far_rates(y, y_dot, r, u, u_dot, near_distance_m, far_time_s):
     """(dtheta_near/dt, dtheta_far/dt) [rad/s]; the far distance moves with u (u_dot)."""
     df = far_distance(u, far_time_s, near_distance_m)

@@ -286,7 +286,7 @@ def kernel_compiled_ahead():
     from quakedrive import lanes
     from quakedrive.numba_cache import CompileAhead, is_cached
 
-    return CompileAhead(_KERNEL_WARMUP if not is_cached(lanes.run_batch_lanes) else None)
+    return CompileAhead(_KERNEL_WARMUP if not is_cached(lanes.run_block) else None)
 
 
 @dataclass
