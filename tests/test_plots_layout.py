@@ -99,3 +99,42 @@ def test_split_balances_the_drawing_cost():
     assert sorted(j[0] for j in a + b) == sorted(j[0] for j in jobs)
     cost = [sum(COST.get(j[0], 1.0) for j in share) for share in (a, b)]
     assert cost == [5.0, 4.5]  # {fig12 4, x4 1} and {fig10 1.5, x1-x3 1 each}: the best split
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork only")
+def test_figures_drawn_behind_are_the_same_and_finished_by_draw(tmp_path):
+    """draw_behind: a forked child draws while this process goes on; the next draw (or
+    finish) waits for it; the PNGs are those drawn here."""
+    here, behind = tmp_path / "here", tmp_path / "behind"
+    here.mkdir()
+    behind.mkdir()
+    o = Outputs(here)
+    for k in range(3):
+        o.save(_line(k), f"f{k}", f"caption {k}")
+    o.draw()
+    b = Outputs(behind)
+    for k in range(2):
+        b.save(_line(k), f"f{k}", f"caption {k}")
+    b.draw_behind()
+    assert b.queue == [] and len(b._behind) == 1
+    b.save(_line(2), "f2", "caption 2")
+    b.draw(2)
+    assert b._behind == []
+    got = {p.name: p.read_bytes() for p in sorted(behind.glob("*.png"))}
+    assert got == {p.name: p.read_bytes() for p in sorted(here.glob("*.png"))}
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork only")
+def test_a_failing_child_behind_is_redrawn_here(tmp_path):
+    parent = os.getpid()
+
+    def fails_in_child():
+        if os.getpid() != parent:
+            raise RuntimeError("child broke")
+        return _line(0)()
+
+    o = Outputs(tmp_path)
+    o.save(fails_in_child, "a", "a")
+    o.draw_behind()
+    o.finish()
+    assert [p.name for p in tmp_path.glob("*.png")] == ["a.png"]

@@ -88,11 +88,9 @@ class CompileAhead:
         self.proc = None
         if code is None:  # nothing to compile: a no-op, so callers need no branch
             return
-        if hasattr(os, "sched_getaffinity"):
-            cores = len(os.sched_getaffinity(0))
-        else:
-            cores = os.cpu_count() or 1
-        if cores < 2:
+        from quakedrive.resources import usable_cores
+
+        if usable_cores() < 2:
             return
         src = str(Path(__file__).resolve().parents[1])
         env = dict(os.environ)
@@ -107,6 +105,11 @@ class CompileAhead:
             )
         except OSError:  # cannot start a process: compile here, as without it
             self.proc = None
+
+    @property
+    def started(self) -> bool:
+        """Whether a child was started (a cold cache and 2 usable cores)."""
+        return self.proc is not None
 
     def wait(self, timeout: float = 600.0) -> bool:
         """Wait for the child (at most ``timeout`` [s], then stop it); True if it succeeded."""

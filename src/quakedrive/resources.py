@@ -1,4 +1,5 @@
-"""Resource guards: a memory estimate before a large allocation, refused with the number.
+"""Resource guards: a memory estimate before a large allocation, refused with the number; the
+cores this process may use.
 
 An array sized by a user's parameter (``paper --duration-scale 1e6`` asked numpy for 22 GiB and
 the machine's OOM killer ended it) is checked here first: the estimate of what the computation
@@ -16,6 +17,14 @@ from quakedrive.errors import ParameterError
 MAX_MEMORY_FRACTION = 0.5
 #: Used when the available memory cannot be read [bytes] (4 GiB).
 FALLBACK_AVAILABLE_BYTES = 4 * 1024**3
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS tells it, else the
+    machine's count; at least 1)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
 
 
 def available_memory_bytes() -> int:

@@ -37,28 +37,42 @@ class Outputs:
     figures: dict[str, str] = field(default_factory=dict)
     tables: dict[str, str] = field(default_factory=dict)
     queue: list[tuple[str, Callable]] = field(default_factory=list)
+    _behind: list = field(default_factory=list, repr=False)
 
     def save(self, build: Callable, stem: str, caption: str) -> None:
         self.queue.append((stem, build))
         self.figures[stem] = caption
 
     def draw(self, workers: int = 1) -> None:
-        """Render every queued figure to ``<stem>.png``; ``workers=2``: half in a forked child."""
+        """Render every queued figure to ``<stem>.png``; ``workers=2``: half in a forked child.
+
+        Figures handed to :meth:`draw_behind` before are finished too (:meth:`finish`)."""
         jobs, self.queue = self.queue, []
         child = []
-        if workers > 1 and len(jobs) > 1 and "fork" in multiprocessing.get_all_start_methods():
+        if workers > 1 and len(jobs) > 1 and _can_fork():
             jobs, child = _split(jobs)
-        proc = None
-        if child:
-            proc = multiprocessing.get_context("fork").Process(
-                target=_draw_and_exit, args=(child, self.out), daemon=True
-            )
-            proc.start()
+        proc = _fork_drawing(child, self.out) if child else None
         _draw(jobs, self.out)
-        if proc is not None:
-            proc.join()
-            if proc.exitcode != 0:  # never trust a failed child's files
-                _draw(child, self.out)
+        _join(proc, child, self.out)
+        self.finish()
+
+    def draw_behind(self) -> None:
+        """Render the queued figures in a forked child while this process goes on (drawn here
+        and now where ``fork`` is not available); :meth:`finish` (or the next :meth:`draw`)
+        waits for it and redraws here whatever a failed child did not write."""
+        jobs, self.queue = self.queue, []
+        if not jobs:
+            return
+        if not _can_fork():
+            _draw(jobs, self.out)
+            return
+        self._behind.append((_fork_drawing(jobs, self.out), jobs))
+
+    def finish(self) -> None:
+        """Wait for the figures drawn behind (:meth:`draw_behind`)."""
+        while self._behind:
+            proc, jobs = self._behind.pop()
+            _join(proc, jobs, self.out)
 
     def table(self, df: pd.DataFrame, stem: str) -> None:
         df.to_csv(self.out / f"{stem}.csv", index=False)
@@ -76,6 +90,25 @@ def _split(jobs: list) -> tuple[list, list]:
     return shares
 
 
+def _can_fork() -> bool:
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+def _fork_drawing(jobs: list, out: Path):
+    proc = multiprocessing.get_context("fork").Process(
+        target=_draw_and_exit, args=(jobs, out), daemon=True
+    )
+    proc.start()
+    return proc
+
+
+def _join(proc, jobs: list, out: Path) -> None:
+    if proc is not None:
+        proc.join()
+        if proc.exitcode != 0:  # never trust a failed child's files
+            _draw(jobs, out)
+
+
 def _draw(jobs: list, out: Path) -> None:
     for stem, build in jobs:
         build().savefig(out / f"{stem}.png", dpi=DPI)
@@ -89,15 +122,23 @@ def _draw_and_exit(jobs: list, out: Path) -> None:  # pragma: no cover - runs in
     os._exit(0)  # no atexit handlers, no flushing of the parent's inherited buffers
 
 
-def input_figures(out: Path, *, recs, d11: pd.DataFrame, band, synthetic: bool) -> Outputs:
+def input_figures(
+    out: Path, *, recs, d11: pd.DataFrame, band, synthetic: bool, behind: bool = False
+) -> Outputs:
     """Figs. 10 and 11 and their CSVs: the figures of the records alone, drawn first.
 
     They need no simulation, so :func:`quakedrive.studies.paper.run_paper` draws them while
-    the kernel may still be compiling; :func:`write_figures` then adds the others.
+    the kernel may still be compiling (this process would wait anyway), or, with ``behind``
+    (a warm cache: nothing to wait for), in a forked child while the simulations run here
+    (:meth:`Outputs.draw_behind`); :func:`write_figures` then adds the others and waits for
+    that child.
     """
     o = Outputs(Path(out))
     _input_figures(o, recs, d11, band, " (synthetic)" if synthetic else "")
-    o.draw()
+    if behind:
+        o.draw_behind()
+    else:
+        o.draw()
     return o
 
 

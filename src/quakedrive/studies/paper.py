@@ -36,6 +36,7 @@ from quakedrive import progress as _progress
 from quakedrive.errors import ParameterError
 from quakedrive.indices import log_dispersion  # noqa: F401 - re-exported
 from quakedrive.lists import number_list
+from quakedrive.resources import usable_cores
 from quakedrive.studies.claims import (  # noqa: F401 - re-exported: the study's statistics
     RESPONSES,
     ROLES,
@@ -289,6 +290,11 @@ def kernel_compiled_ahead():
     return CompileAhead(_KERNEL_WARMUP if not is_cached(lanes.run_block) else None)
 
 
+def _figure_workers() -> int:
+    """2 (half of the figures drawn in a forked child) when this process may use 2 cores."""
+    return 2 if usable_cores() >= 2 else 1
+
+
 @dataclass
 class _Run:
     """Progress and timings of one study."""
@@ -394,8 +400,9 @@ def run_paper(
         with run.timed("fig11_s"):
             d11 = input_spectra(recs)
         synthetic = all(r.synthetic for r in recs)
-        with run.timed("input_figures_s"):  # while a cold kernel may still be compiling
-            drawn = input_figures(out, recs=recs, d11=d11, band=band, synthetic=synthetic)
+        with run.timed("input_figures_s"):  # while a cold kernel compiles, else behind
+            drawn = input_figures(out, recs=recs, d11=d11, band=band, synthetic=synthetic,
+                                  behind=not ahead.started)  # fmt: skip
         with run.timed("compile_wait_s"):
             ahead.wait()
     with run.timed("batches_s"):
@@ -414,6 +421,7 @@ def run_paper(
         figs = write_figures(
             out, recs=recs, cases=cases, veh=veh, fig12=fig12, d11=d11, band=band,
             speeds=speeds, synthetic=synthetic, step=run.step, lane=lane, drawn=drawn,
+            workers=_figure_workers(),
         )  # fmt: skip
     run.step("done")
     run.timings["total_s"] = time.perf_counter() - t_all
