@@ -299,7 +299,7 @@ def eval_lanes(wk, p, braking=False) -> None:
             0.0,
             0.0,
             1.0,
-            True,
+            bool(1),  # first: a plain bool, not the literal True (see below)
             p,
             False,
         )
@@ -408,9 +408,9 @@ def eval_lanes(wk, p, braking=False) -> None:
                 wk[(R_Q + 9) * LANES + ln],
                 wk[(R_Q + 10) * LANES + ln],
                 wk[(R_Q + 11) * LANES + ln],
-                False,
-                p,
-                False,
+                bool(0),  # first: typed as a plain bool like bool(1) above, so numba compiles
+                p,  # loop_iteration (and tyre_eval_full) once, not once per literal; LLVM
+                False,  # folds the constant when it inlines them (the same machine code)
             )
             (
                 delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done, delta_used,
