@@ -574,6 +574,16 @@ def eval_lanes(wk, p, braking=False) -> None:
         wk[(R_AUX + A_ADEM) * LANES + ln] = 0.0 if a else o_
 
 
+@njit(cache=True, error_model="numpy", forceinline=True)
+def _any_active(act) -> bool:
+    """Whether any lane of the mask ``act`` (1.0 / 0.0) evaluates (a loop, not ``act.sum()``:
+    numba's generic sum would be one more compilation on a cold cache)."""
+    for ln in range(LANES):
+        if act[ln] != 0.0:
+            return True
+    return False
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_block(
     gx,
@@ -702,8 +712,11 @@ def run_block(
         nk[ln] = nsb[ln]
         hh[ln] = dt / nsb[ln]
         max_nk[ln] = nsb[ln]
-    rt = np.zeros((LANES, nslot.max()))  # each lane's delay history (kernel._delay_read)
-    rv = np.zeros((LANES, nslot.max(), 4))
+    most = 0  # the longest delay history of the block (a loop: np.max would be one more
+    for ln in range(LANES):  # compilation, of numba's generic reduction, on a cold cache)
+        most = max(most, nslot[ln])
+    rt = np.zeros((LANES, most))  # each lane's delay history (kernel._delay_read)
+    rv = np.zeros((LANES, most, 4))
     k = 0
     while k < n:
         last = k == n - 1
@@ -824,7 +837,7 @@ def run_block(
                         ad[ln] = 0.0
                         if ona[ln]:
                             ad[ln] = brake_fade(yt[S_U, ln], u_t, a_b, BRAKE_FADE_SPEED)
-                    if act.sum() == 0.0:  # every lane is past its sub-steps or stopped
+                    if not _any_active(act):  # every lane is past its sub-steps or stopped
                         continue
                     if with_braking is None:  # the open loop's specialisation (no braking code)
                         eval_lanes(wk, p)

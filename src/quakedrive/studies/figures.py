@@ -197,7 +197,9 @@ def write_figures(
                                                       synthetic=synthetic)  # fmt: skip
     label = " (synthetic)" if synthetic else ""
     _vehicle_figures(o, veh, float(speeds[0]))
-    _response_figures(o, cases, fig12, speeds, label)
+    _fig12(o, fig12, float(speeds[0]), label)
+    if "cases" not in o.tables:  # not queued before (case_figures)
+        _case_figures(o, cases, speeds, label)
     if lane is not None:
         _lane_figure(o, lane, speeds, label)
     o.draw(workers)
@@ -267,21 +269,26 @@ def _input_figures(o: Outputs, recs, d11, band, label) -> None:
     )
 
 
-def _response_figures(o: Outputs, cases, fig12: dict, speeds, label) -> None:
-    """Figs. 12-17: the vehicle's responses."""
-    from quakedrive.plots import paper as plots
+def _fig12(o: Outputs, fig12: dict, ref_speed: float, label) -> None:
+    """Fig. 12: the histories at the reference speed."""
     from quakedrive.plots import vehicle as vplots
 
-    table, save = o.table, o.save
-    ref_speed = float(speeds[0])
     rows12, hist12 = fig12["rows"], fig12["hist"]
-    table(pd.concat(rows12, ignore_index=True), "fig12_response")
-    save(
+    o.table(pd.concat(rows12, ignore_index=True), "fig12_response")
+    o.save(
         lambda: vplots.fig12_response(hist12),
         "fig12_response",
         f"Fig. 12: relative lateral velocity, yaw rate and relative lateral displacement at "
         f"{ref_speed:g} km/h, each record at its Fig. 12 PGA{label}.",
     )
+
+
+def _case_figures(o: Outputs, cases, speeds, label) -> None:
+    """Figs. 13-17 and ``cases.csv``: the batch rows against the intensity indices."""
+    from quakedrive.plots import paper as plots
+
+    table, save = o.table, o.save
+    ref_speed = float(speeds[0])
     table(cases.drop(columns=["lateral_displacement_envelope_m"], errors="ignore"), "cases")
     for stem, spec in plots.INDEX_FIGURES.items():
         cols = ["record", "speed_kmh"]
@@ -294,6 +301,15 @@ def _response_figures(o: Outputs, cases, fig12: dict, speeds, label) -> None:
             stem,
             spec["caption"].format(speed=ref_speed) + label + ".",
         )
+
+
+def case_figures(o: Outputs, *, cases: pd.DataFrame, speeds, synthetic: bool) -> None:
+    """Queue Figs. 13-17 (the batch rows alone) into ``o`` and draw them behind
+    (:meth:`Outputs.draw_behind`): :func:`quakedrive.studies.paper.run_paper` calls it right
+    after the batches, so that they are drawn on the other core while Figs. 4, 9 and 12 are
+    computed; :func:`write_figures` then adds the others and waits."""
+    _case_figures(o, cases, speeds, " (synthetic)" if synthetic else "")
+    o.draw_behind()
 
 
 def _lane_figure(o: Outputs, lane: dict, speeds, label) -> None:

@@ -390,7 +390,7 @@ def run_paper(
     t_all, ref = time.perf_counter(), speeds[0]
     with kernel_compiled_ahead() as ahead:  # first: a cold kernel is the longest task
         from quakedrive.plots.paper import INDEX_FIGURES  # matplotlib
-        from quakedrive.studies.figures import input_figures, write_figures
+        from quakedrive.studies.figures import case_figures, input_figures, write_figures
 
         recs = load_records(records, seed=seed, duration_scale=duration_scale)
         n = (3 + (drv is not None)) * len(recs) + len(harmonic_freqs) + 2 + len(INDEX_FIGURES)
@@ -407,6 +407,8 @@ def run_paper(
             ahead.wait()
     with run.timed("batches_s"):
         cases = simulate_cases(recs, levels, speeds, vehicle, sim_options, run.step)
+    if _figure_workers() > 1:  # Figs. 13-17 drawn on the other core while Figs. 4, 9, 12 run
+        case_figures(drawn, cases=cases, speeds=speeds, synthetic=synthetic)
     lane = None
     if drv is not None:
         with run.timed("driver_batches_s"):
