@@ -130,3 +130,24 @@ def test_the_exceptions_still_exist(key):
         code_lines(n) for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == name
     ]
     assert lengths and max(lengths) > MAX_FUNCTION_LINES, f"{key} is short now: drop it"
+
+
+#: the two small functions numba still inlines itself: called from a ``fastmath`` loop and
+#: from parallel loops, their callers' numbers moved in the 15th digit with ``forceinline``
+#: (measured 2026-12-15), so they keep ``inline="always"`` (cheap: a few lines each)
+NUMBA_INLINED = {"spectra.py:_hermite_peak", "rotated.py:_pair_step"}
+
+
+def test_numba_functions_are_inlined_by_llvm_not_by_numba():
+    """No ``inline="always"`` in the model: numba copies such a function's IR into every call
+    site before typing, which made the lane kernel's cold compile 2-3x longer than LLVM's
+    inlining of the same functions (``forceinline=True``: the same machine code;
+    docs/performance.md, "Compilation")."""
+    found = set()
+    for p in sorted(SRC.rglob("*.py")):
+        lines = p.read_text().splitlines()
+        for n, line in enumerate(lines):
+            if re.search(r"inline\s*=\s*[\"']always[\"']", line):
+                name = re.match(r"def (\w+)", lines[n + 1])
+                found.add(f"{p.relative_to(SRC)}:{name.group(1) if name else n + 1}")
+    assert found == NUMBA_INLINED

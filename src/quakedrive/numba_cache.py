@@ -12,10 +12,6 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from quakedrive import numba_inline
-
-numba_inline.apply()  # before anything compiles: numba's inliner without its quadratic copy
-
 
 def drop_stale_cache(module_file: str, depends_on: tuple[str, ...]) -> None:
     """Delete this module's numba cache if a module it inlines is newer than the cache.
