@@ -211,6 +211,42 @@ R_AD = R_DD + 1  # the braking demand a_dem [m/s2] of the stage (D10; 0: not bra
 NW = R_AD + 1
 
 
+@njit(cache=True, error_model="numpy", forceinline=True)
+def _store_outputs(wk, ln, out) -> None:
+    """Rows R_Q + 13 ... R_Q + 40 of lane ``ln``: the outputs 13-40 of
+    :func:`quakedrive.model.loop_iteration` (the steer used, the force sums, then per wheel the
+    loads, Fy, Fx, peaks, saturation, the front body-axis forces and ``short``), as every
+    iteration of :func:`eval_lanes` stores them."""
+    wk[(R_Q + 13) * LANES + ln] = out[13]
+    wk[(R_Q + 14) * LANES + ln] = out[14]
+    wk[(R_Q + 15) * LANES + ln] = out[15]
+    wk[(R_Q + 16) * LANES + ln] = out[16]
+    wk[(R_Q + 17) * LANES + ln] = out[17]
+    wk[(R_Q + 18) * LANES + ln] = out[18]
+    wk[(R_Q + 19) * LANES + ln] = out[19]
+    wk[(R_Q + 20) * LANES + ln] = out[20]
+    wk[(R_Q + 21) * LANES + ln] = out[21]
+    wk[(R_Q + 22) * LANES + ln] = out[22]
+    wk[(R_Q + 23) * LANES + ln] = out[23]
+    wk[(R_Q + 24) * LANES + ln] = out[24]
+    wk[(R_Q + 25) * LANES + ln] = out[25]
+    wk[(R_Q + 26) * LANES + ln] = out[26]
+    wk[(R_Q + 27) * LANES + ln] = out[27]
+    wk[(R_Q + 28) * LANES + ln] = out[28]
+    wk[(R_Q + 29) * LANES + ln] = out[29]
+    wk[(R_Q + 30) * LANES + ln] = out[30]
+    wk[(R_Q + 31) * LANES + ln] = out[31]
+    wk[(R_Q + 32) * LANES + ln] = out[32]
+    wk[(R_Q + 33) * LANES + ln] = out[33]
+    wk[(R_Q + 34) * LANES + ln] = out[34]
+    wk[(R_Q + 35) * LANES + ln] = out[35]
+    wk[(R_Q + 36) * LANES + ln] = out[36]
+    wk[(R_Q + 37) * LANES + ln] = out[37]
+    wk[(R_Q + 38) * LANES + ln] = out[38]
+    wk[(R_Q + 39) * LANES + ln] = out[39]
+    wk[(R_Q + 40) * LANES + ln] = out[40]
+
+
 @njit(cache=True, error_model="numpy")
 def eval_lanes(wk, p, braking=False) -> None:
     """The derivatives of every lane: :func:`quakedrive.model.evaluate` (open loop) in SoA.
@@ -303,11 +339,7 @@ def eval_lanes(wk, p, braking=False) -> None:
             p,
             False,
         )
-        (
-            delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done, delta_used, alt_sum,
-            atr_sum, w11, w12, w21, w22, fy11, fy12, fy21, fy22, fx11, fx12, fx21, fx22, d11, d12,
-            d21, d22, s11, s12, s21, s22, fpx11, fpy11, fpx12, fpy12, short,
-        ) = out  # fmt: skip
+        delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done = out[:13]
         wk[(R_C + 17) * LANES + ln] = 1.0  # iterations
         wk[(R_Q + 0) * LANES + ln] = delta
         wk[(R_Q + 1) * LANES + ln] = alt
@@ -324,34 +356,7 @@ def eval_lanes(wk, p, braking=False) -> None:
         wk[(R_Q + 12) * LANES + ln] = (
             1.0 if (done | (wk[(R_ACT) * LANES + ln] == 0.0)) else 0.0
         )  # masked lanes: done
-        wk[(R_Q + 13) * LANES + ln] = delta_used
-        wk[(R_Q + 14) * LANES + ln] = alt_sum
-        wk[(R_Q + 15) * LANES + ln] = atr_sum
-        wk[(R_Q + 16) * LANES + ln] = w11
-        wk[(R_Q + 17) * LANES + ln] = w12
-        wk[(R_Q + 18) * LANES + ln] = w21
-        wk[(R_Q + 19) * LANES + ln] = w22
-        wk[(R_Q + 20) * LANES + ln] = fy11
-        wk[(R_Q + 21) * LANES + ln] = fy12
-        wk[(R_Q + 22) * LANES + ln] = fy21
-        wk[(R_Q + 23) * LANES + ln] = fy22
-        wk[(R_Q + 24) * LANES + ln] = fx11
-        wk[(R_Q + 25) * LANES + ln] = fx12
-        wk[(R_Q + 26) * LANES + ln] = fx21
-        wk[(R_Q + 27) * LANES + ln] = fx22
-        wk[(R_Q + 28) * LANES + ln] = d11
-        wk[(R_Q + 29) * LANES + ln] = d12
-        wk[(R_Q + 30) * LANES + ln] = d21
-        wk[(R_Q + 31) * LANES + ln] = d22
-        wk[(R_Q + 32) * LANES + ln] = s11
-        wk[(R_Q + 33) * LANES + ln] = s12
-        wk[(R_Q + 34) * LANES + ln] = s21
-        wk[(R_Q + 35) * LANES + ln] = s22
-        wk[(R_Q + 36) * LANES + ln] = fpx11
-        wk[(R_Q + 37) * LANES + ln] = fpy11
-        wk[(R_Q + 38) * LANES + ln] = fpx12
-        wk[(R_Q + 39) * LANES + ln] = fpy12
-        wk[(R_Q + 40) * LANES + ln] = short
+        _store_outputs(wk, ln, out)
         wk[(R_Q + Q_ALT_IN) * LANES + ln] = wk[(R_AUX + A_ALT_NEXT) * LANES + ln]
         wk[(R_Q + Q_ATR_IN) * LANES + ln] = wk[(R_AUX + A_ATR_NEXT) * LANES + ln]
         wk[(R_C + 18) * LANES + ln] = 1.0 if done else 0.0  # converged
@@ -412,44 +417,13 @@ def eval_lanes(wk, p, braking=False) -> None:
                 p,  # loop_iteration (and tyre_eval_full) once, not once per literal; LLVM
                 False,  # folds the constant when it inlines them (the same machine code)
             )
-            (
-                delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done, delta_used,
-                alt_sum, atr_sum, w11, w12, w21, w22, fy11, fy12, fy21, fy22, fx11, fx12, fx21,
-                fx22, d11, d12, d21, d22, s11, s12, s21, s22, fpx11, fpy11, fpx12, fpy12, short,
-            ) = out  # fmt: skip
+            delta, alt, atr = out[:3]  # rows 3-11 (-J^-1) pass through unchanged
+            done = out[12]
             wk[(R_Q + 0) * LANES + ln] = delta
             wk[(R_Q + 1) * LANES + ln] = alt
             wk[(R_Q + 2) * LANES + ln] = atr
-            # (rows 3-11, -J^-1, pass through unchanged)
             wk[(R_Q + 12) * LANES + ln] = (1.0 if done else 0.0) if run else 1.0
-            wk[(R_Q + 13) * LANES + ln] = delta_used
-            wk[(R_Q + 14) * LANES + ln] = alt_sum
-            wk[(R_Q + 15) * LANES + ln] = atr_sum
-            wk[(R_Q + 16) * LANES + ln] = w11
-            wk[(R_Q + 17) * LANES + ln] = w12
-            wk[(R_Q + 18) * LANES + ln] = w21
-            wk[(R_Q + 19) * LANES + ln] = w22
-            wk[(R_Q + 20) * LANES + ln] = fy11
-            wk[(R_Q + 21) * LANES + ln] = fy12
-            wk[(R_Q + 22) * LANES + ln] = fy21
-            wk[(R_Q + 23) * LANES + ln] = fy22
-            wk[(R_Q + 24) * LANES + ln] = fx11
-            wk[(R_Q + 25) * LANES + ln] = fx12
-            wk[(R_Q + 26) * LANES + ln] = fx21
-            wk[(R_Q + 27) * LANES + ln] = fx22
-            wk[(R_Q + 28) * LANES + ln] = d11
-            wk[(R_Q + 29) * LANES + ln] = d12
-            wk[(R_Q + 30) * LANES + ln] = d21
-            wk[(R_Q + 31) * LANES + ln] = d22
-            wk[(R_Q + 32) * LANES + ln] = s11
-            wk[(R_Q + 33) * LANES + ln] = s12
-            wk[(R_Q + 34) * LANES + ln] = s21
-            wk[(R_Q + 35) * LANES + ln] = s22
-            wk[(R_Q + 36) * LANES + ln] = fpx11
-            wk[(R_Q + 37) * LANES + ln] = fpy11
-            wk[(R_Q + 38) * LANES + ln] = fpx12
-            wk[(R_Q + 39) * LANES + ln] = fpy12
-            wk[(R_Q + 40) * LANES + ln] = short
+            _store_outputs(wk, ln, out)
             wk[(R_Q + Q_ALT_IN) * LANES + ln] = alt_in
             wk[(R_Q + Q_ATR_IN) * LANES + ln] = atr_in
             wk[(R_C + 17) * LANES + ln] = wk[(R_C + 17) * LANES + ln] + (1.0 if run else 0.0)
