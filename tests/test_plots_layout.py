@@ -77,15 +77,21 @@ def test_two_workers_write_the_same_pngs_as_one(tmp_path):
     assert files[1] == files[2]
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork only")
-def test_a_failing_child_is_redrawn_here(tmp_path):
+def _fails_in_a_child():
+    """A figure builder that raises in any process but this one (a forked child)."""
     parent = os.getpid()
 
-    def fails_in_child():
+    def build():
         if os.getpid() != parent:
             raise RuntimeError("child broke")
         return _line(0)()
 
+    return build
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork only")
+def test_a_failing_child_is_redrawn_here(tmp_path):
+    fails_in_child = _fails_in_a_child()
     o = Outputs(tmp_path)
     o.save(fails_in_child, "a", "a")
     o.save(fails_in_child, "b", "b")
@@ -126,13 +132,7 @@ def test_figures_drawn_behind_are_the_same_and_finished_by_draw(tmp_path):
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="fork only")
 def test_a_failing_child_behind_is_redrawn_here(tmp_path):
-    parent = os.getpid()
-
-    def fails_in_child():
-        if os.getpid() != parent:
-            raise RuntimeError("child broke")
-        return _line(0)()
-
+    fails_in_child = _fails_in_a_child()
     o = Outputs(tmp_path)
     o.save(fails_in_child, "a", "a")
     o.draw_behind()
