@@ -388,6 +388,7 @@ def run_paper(
     drv = _get_driver(driver)  # before the output folder is made
     out, sim_options = _check_run(duration_scale, out_dir), dict(sim_options or {})
     t_all, ref = time.perf_counter(), speeds[0]
+    workers = _figure_workers()
     with kernel_compiled_ahead() as ahead:  # first: a cold kernel is the longest task
         from quakedrive.plots.paper import INDEX_FIGURES  # matplotlib
         from quakedrive.studies.figures import case_figures, input_figures, write_figures
@@ -402,12 +403,12 @@ def run_paper(
         synthetic = all(r.synthetic for r in recs)
         with run.timed("input_figures_s"):  # while a cold kernel compiles, else behind
             drawn = input_figures(out, recs=recs, d11=d11, band=band, synthetic=synthetic,
-                                  behind=not ahead.started)  # fmt: skip
+                                  behind=workers > 1 and not ahead.started)  # fmt: skip
         with run.timed("compile_wait_s"):
             ahead.wait()
     with run.timed("batches_s"):
         cases = simulate_cases(recs, levels, speeds, vehicle, sim_options, run.step)
-    if _figure_workers() > 1:  # Figs. 13-17 drawn on the other core while Figs. 4, 9, 12 run
+    if workers > 1:  # Figs. 13-17 drawn on the other core while Figs. 4, 9, 12 run
         case_figures(drawn, cases=cases, speeds=speeds, synthetic=synthetic)
     lane = None
     if drv is not None:
@@ -423,7 +424,7 @@ def run_paper(
         figs = write_figures(
             out, recs=recs, cases=cases, veh=veh, fig12=fig12, d11=d11, band=band,
             speeds=speeds, synthetic=synthetic, step=run.step, lane=lane, drawn=drawn,
-            workers=_figure_workers(),
+            workers=workers,
         )  # fmt: skip
     run.step("done")
     run.timings["total_s"] = time.perf_counter() - t_all
