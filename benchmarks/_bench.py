@@ -43,7 +43,9 @@ def machine() -> str:
     info = _cpuinfo()
     flags = set(info.get("flags", "").split())
     simd = " ".join(f for f in SIMD_FLAGS if f in flags) or "unknown"
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    from quakedrive.resources import usable_cores
+
+    usable = usable_cores()
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     versions = [f"Python {platform.python_version()}"]
