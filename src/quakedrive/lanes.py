@@ -212,6 +212,16 @@ NW = R_AD + 1
 
 
 @njit(cache=True, error_model="numpy", forceinline=True)
+def _store_if(wk, i, x, a) -> None:
+    """``wk[i] = x`` where ``a``, else ``wk[i]`` kept: the load is made first and only the value
+    selected (a load inside the condition made numba branch around it, and LLVM did not
+    vectorise the loop, docs/performance.md "Where the time goes"); ``x`` is computed either
+    way, as the lane loops need."""
+    o = wk[i]
+    wk[i] = x if a else o
+
+
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _store_outputs(wk, ln, out) -> None:
     """Rows R_Q + 13 ... R_Q + 40 of lane ``ln``: the outputs 13-40 of
     :func:`quakedrive.model.loop_iteration` (the steer used, the force sums, then per wheel the
@@ -427,8 +437,7 @@ def eval_lanes(wk, p, braking=False) -> None:
             wk[(R_Q + Q_ALT_IN) * LANES + ln] = alt_in
             wk[(R_Q + Q_ATR_IN) * LANES + ln] = atr_in
             wk[(R_C + 17) * LANES + ln] = wk[(R_C + 17) * LANES + ln] + (1.0 if run else 0.0)
-            o_ = wk[(R_C + 18) * LANES + ln]
-            wk[(R_C + 18) * LANES + ln] = (1.0 if done else 0.0) if run else o_
+            _store_if(wk, (R_C + 18) * LANES + ln, 1.0 if done else 0.0, run)
     for ln in range(LANES):  # the rest of evaluate: roll, vertical, yaw, the derivative
         a = wk[(R_ACT) * LANES + ln] != 0.0
         u = wk[(R_YT + S_U) * LANES + ln]
@@ -492,60 +501,34 @@ def eval_lanes(wk, p, braking=False) -> None:
         wk[(R_DS + 12) * LANES + ln] = 0.0
         wk[(R_DS + 13) * LANES + ln] = 0.0
         du = wk[(R_Q + 13) * LANES + ln]
-        o_ = wk[(R_AUX + A_DELTA) * LANES + ln]
-        wk[(R_AUX + A_DELTA) * LANES + ln] = du if a else o_
-        o_ = wk[(R_AUX + A_ALT) * LANES + ln]
-        wk[(R_AUX + A_ALT) * LANES + ln] = alt if a else o_
-        o_ = wk[(R_AUX + A_ATR) * LANES + ln]
-        wk[(R_AUX + A_ATR) * LANES + ln] = atr if a else o_
+        _store_if(wk, (R_AUX + A_DELTA) * LANES + ln, du, a)
+        _store_if(wk, (R_AUX + A_ALT) * LANES + ln, alt, a)
+        _store_if(wk, (R_AUX + A_ATR) * LANES + ln, atr, a)
         for i in range(4):
-            o_ = wk[(R_AUX + A_W + i) * LANES + ln]
-            wk[(R_AUX + A_W + i) * LANES + ln] = wk[(R_Q + 16 + i) * LANES + ln] if a else o_
-            o_ = wk[(R_AUX + A_FY + i) * LANES + ln]
-            wk[(R_AUX + A_FY + i) * LANES + ln] = wk[(R_Q + 20 + i) * LANES + ln] if a else o_
-            o_ = wk[(R_AUX + A_FX + i) * LANES + ln]
-            wk[(R_AUX + A_FX + i) * LANES + ln] = wk[(R_Q + 24 + i) * LANES + ln] if a else o_
-            o_ = wk[(R_AUX + A_DPK + i) * LANES + ln]
-            wk[(R_AUX + A_DPK + i) * LANES + ln] = wk[(R_Q + 28 + i) * LANES + ln] if a else o_
-            o_ = wk[(R_AUX + A_SAT + i) * LANES + ln]
-            wk[(R_AUX + A_SAT + i) * LANES + ln] = wk[(R_Q + 32 + i) * LANES + ln] if a else o_
-            o_ = wk[(R_AUX + A_FP + i) * LANES + ln]
-            wk[(R_AUX + A_FP + i) * LANES + ln] = wk[(R_Q + 36 + i) * LANES + ln] if a else o_
-            o_ = wk[(R_AUX + A_SLIP + i) * LANES + ln]
-            wk[(R_AUX + A_SLIP + i) * LANES + ln] = p[P_SLIP] if a else o_
-        o_ = wk[(R_AUX + A_BETA) * LANES + ln]
-        wk[(R_AUX + A_BETA) * LANES + ln] = wk[(R_C + 0) * LANES + ln] - du if a else o_
-        o_ = wk[(R_AUX + A_BETA + 1) * LANES + ln]
-        wk[(R_AUX + A_BETA + 1) * LANES + ln] = wk[(R_C + 1) * LANES + ln] - du if a else o_
-        o_ = wk[(R_AUX + A_BETA + 2) * LANES + ln]
-        wk[(R_AUX + A_BETA + 2) * LANES + ln] = wk[(R_C + 2) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_BETA + 3) * LANES + ln]
-        wk[(R_AUX + A_BETA + 3) * LANES + ln] = wk[(R_C + 3) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_ITER) * LANES + ln]
-        wk[(R_AUX + A_ITER) * LANES + ln] = wk[(R_C + 17) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_CONV) * LANES + ln]
-        wk[(R_AUX + A_CONV) * LANES + ln] = wk[(R_C + 18) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_H) * LANES + ln]
-        wk[(R_AUX + A_H) * LANES + ln] = h if a else o_
-        o_ = wk[(R_AUX + A_PHI) * LANES + ln]
-        wk[(R_AUX + A_PHI) * LANES + ln] = phi_out if a else o_
+            _store_if(wk, (R_AUX + A_W + i) * LANES + ln, wk[(R_Q + 16 + i) * LANES + ln], a)
+            _store_if(wk, (R_AUX + A_FY + i) * LANES + ln, wk[(R_Q + 20 + i) * LANES + ln], a)
+            _store_if(wk, (R_AUX + A_FX + i) * LANES + ln, wk[(R_Q + 24 + i) * LANES + ln], a)
+            _store_if(wk, (R_AUX + A_DPK + i) * LANES + ln, wk[(R_Q + 28 + i) * LANES + ln], a)
+            _store_if(wk, (R_AUX + A_SAT + i) * LANES + ln, wk[(R_Q + 32 + i) * LANES + ln], a)
+            _store_if(wk, (R_AUX + A_FP + i) * LANES + ln, wk[(R_Q + 36 + i) * LANES + ln], a)
+            _store_if(wk, (R_AUX + A_SLIP + i) * LANES + ln, p[P_SLIP], a)
+        _store_if(wk, (R_AUX + A_BETA) * LANES + ln, wk[(R_C + 0) * LANES + ln] - du, a)
+        _store_if(wk, (R_AUX + A_BETA + 1) * LANES + ln, wk[(R_C + 1) * LANES + ln] - du, a)
+        _store_if(wk, (R_AUX + A_BETA + 2) * LANES + ln, wk[(R_C + 2) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_BETA + 3) * LANES + ln, wk[(R_C + 3) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ITER) * LANES + ln, wk[(R_C + 17) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_CONV) * LANES + ln, wk[(R_C + 18) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_H) * LANES + ln, h, a)
+        _store_if(wk, (R_AUX + A_PHI) * LANES + ln, phi_out, a)
         th = pitch_angle(alt, m2, h, p[P_K2], p[P_LF], p[P_LR])  # (5)
-        o_ = wk[(R_AUX + A_THETA) * LANES + ln]
-        wk[(R_AUX + A_THETA) * LANES + ln] = th if a else o_
-        o_ = wk[(R_AUX + A_BODY_BETA) * LANES + ln]
-        wk[(R_AUX + A_BODY_BETA) * LANES + ln] = wk[(R_C + 14) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_SPEED) * LANES + ln]
-        wk[(R_AUX + A_SPEED) * LANES + ln] = wk[(R_C + 15) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_DELTA_NEXT) * LANES + ln]
-        wk[(R_AUX + A_DELTA_NEXT) * LANES + ln] = wk[(R_Q + 0) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_ALT_NEXT) * LANES + ln]
-        wk[(R_AUX + A_ALT_NEXT) * LANES + ln] = wk[(R_Q + 1) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_ATR_NEXT) * LANES + ln]
-        wk[(R_AUX + A_ATR_NEXT) * LANES + ln] = wk[(R_Q + 2) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln]
-        wk[(R_AUX + A_BRAKE_SHORT) * LANES + ln] = wk[(R_Q + 40) * LANES + ln] if a else o_
-        o_ = wk[(R_AUX + A_ADEM) * LANES + ln]
-        wk[(R_AUX + A_ADEM) * LANES + ln] = 0.0 if a else o_
+        _store_if(wk, (R_AUX + A_THETA) * LANES + ln, th, a)
+        _store_if(wk, (R_AUX + A_BODY_BETA) * LANES + ln, wk[(R_C + 14) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_SPEED) * LANES + ln, wk[(R_C + 15) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_DELTA_NEXT) * LANES + ln, wk[(R_Q + 0) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ALT_NEXT) * LANES + ln, wk[(R_Q + 1) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ATR_NEXT) * LANES + ln, wk[(R_Q + 2) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_BRAKE_SHORT) * LANES + ln, wk[(R_Q + 40) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ADEM) * LANES + ln, 0.0, a)
 
 
 @njit(cache=True, error_model="numpy", forceinline=True)
