@@ -6,7 +6,10 @@ Contender: :func:`quakedrive.simulation.simulate_batch` with 1, 256 and 2,000 ca
 (scale, speed) on the same record, on ONE core (``numba.set_num_threads(1)``), then on all;
 open-loop summaries run on the lane kernel (:mod:`quakedrive.lanes`), and the 256- and
 2,000-case batches run once more on the scalar kernel (``simulation.USE_LANES = False``) in
-the same rounds, with the largest relative difference of the two kernels' summaries.
+the same rounds, with the largest relative difference of the two kernels' summaries.  The
+paper's compact car has a tyre without curvature factor (E = 0), which the lane kernel runs in
+its flat-tyre form (no arctangent of B beta); the 256-case batch runs once more with the
+library's sedan (a fitted E != 0: the general form) in the same rounds.
 
 The baseline and the one-core rows take turns in every round (:mod:`_bench`: interleaved,
 min and median of ``--repeat``), timed as CPU time of this process (``time.process_time``) so
@@ -75,12 +78,15 @@ def truncate(m: RoadMotion, seconds: float) -> RoadMotion:
     return RoadMotion(m.dt, m.x[:n], m.y[:n], m.z[:n], m.azimuth_deg, m.scale, m.name)
 
 
-def batch(m: RoadMotion, ncase: int, lanes: bool = True):
-    """A batch of ``ncase`` cases (scales 0.1-1, 100 km/h) on ``m``, on the lane kernel
-    (``lanes``, the default of simulate_batch for open-loop summaries) or the scalar one."""
+def batch(m: RoadMotion, ncase: int, lanes: bool = True, vehicle: str = "compact"):
+    """A batch of ``ncase`` cases (scales 0.1-1, 100 km/h) of ``vehicle`` on ``m``, on the lane
+    kernel (``lanes``, the default of simulate_batch for open-loop summaries) or the scalar
+    one."""
     S.USE_LANES = lanes
     try:
-        return simulate_batch(m, scales=np.linspace(0.1, 1.0, ncase), speeds_kmh=[100.0])
+        return simulate_batch(
+            m, scales=np.linspace(0.1, 1.0, ncase), speeds_kmh=[100.0], vehicle=vehicle
+        )
     finally:
         S.USE_LANES = True
 
@@ -160,6 +166,7 @@ def main() -> None:
     # warm-up (compilation / cache load) outside the timings
     simulate_batch(truncate(motion, 2.0), scales=[1.0, 0.5])
     batch(truncate(motion, 2.0), 2, lanes=False)
+    batch(truncate(motion, 2.0), 8, vehicle="sedan")  # the lane kernel's general tyre form
 
     numba.set_num_threads(1)
     cases: dict = {}
@@ -174,6 +181,8 @@ def main() -> None:
         cases[nc] = lambda nc=nc: batch(motion, nc)
     for nc in big_counts:  # the scalar kernel side by side with the lane kernel
         cases[f"{nc} scalar"] = lambda nc=nc: batch(motion, nc, lanes=False)
+    sedan = f"{big_counts[0]} sedan"  # the general tyre form (E != 0) side by side
+    cases[sedan] = lambda: batch(motion, big_counts[0], vehicle="sedan")
     cpu, res = interleaved(cases, args.repeat, warmup=False, clock=time.process_time)
     base = cpu.get("baseline")
     if base is not None:
@@ -203,11 +212,12 @@ def main() -> None:
     if base is not None:
         rows.append(("- (baseline)", 1, str(base), f"{base.median * 1e3:.0f}", "1",
                      f"{base.median / steps * 1e9:.0f}", "-"))  # fmt: skip
-    for key in list(counts) + [f"{nc} scalar" for nc in big_counts]:
+    for key in list(counts) + [f"{nc} scalar" for nc in big_counts] + [sedan]:
         t = cpu[key]
         nc = key if isinstance(key, int) else int(key.split()[0])
         # fewer than MIN_LANE_CASES cases run on the scalar kernel (compiled by the warm-up)
         kern = "scalar" if isinstance(key, str) or nc < S.MIN_LANE_CASES else "lanes"
+        kern = "lanes, sedan E != 0" if key == sedan else kern
         per = t.median / nc
         ratio = f"{base.median / per:.0f}x" if base is not None else "n/a"
         rows.append(("1", f"{nc} ({kern})", str(t), f"{per * 1e3:.3f}", ratio,
@@ -234,6 +244,12 @@ def main() -> None:
         print(f"{nc} cases: lane kernel {scal_t / lane_t:.2f}x faster than the scalar kernel "
               f"(CPU medians, side by side); largest relative difference of the summaries "
               f"{agree:.1e}")  # fmt: skip
+    nc = big_counts[0]
+    steps_sedan = step_info(res[sedan])["steps"]
+    ns_sedan = cpu[sedan].median / nc / steps_sedan * 1e9
+    ns_compact = cpu[nc].median / nc / steps * 1e9
+    print(f"{nc} cases: the sedan (general tyre form, E != 0) {ns_sedan:.0f} ns per case-step, "
+          f"the compact (flat form, E = 0) {ns_compact:.0f}, side by side")  # fmt: skip
     print(f"libm transcendental: {tns:.1f} ns; clock {clock_hz / 1e9:.2f} GHz")
 
     # memory of a big summary-mode batch on a 60 s record

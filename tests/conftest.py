@@ -44,12 +44,22 @@ S.simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, **kw)
 )
 
 
+#: compiles the lane kernel's general tyre form (a curvature factor E != 0: every library
+#: vehicle but the paper's compact, whose E = 0 runs the flat form, lanes.run_batch_lanes)
+_LANE_CURVED_WARMUP = (
+    _TINY_MOTION
+    + """
+S.simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, vehicle="sedan")
+"""
+)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
     """On a cold numba cache (a fresh clone), compile both kernels (and the lane kernel's
-    braking specialisation) before the first test, in child processes at once, so that no
-    test -- nor each Dask worker of a sweep test -- compiles them again; on a warm cache
-    nothing runs."""
+    braking and general-tyre specialisations) before the first test, in child processes at
+    once, so that no test -- nor each Dask worker of a sweep test -- compiles them again; on a
+    warm cache nothing runs."""
     from quakedrive import kernel, lanes
     from quakedrive.numba_cache import CompileAhead, is_cached
     from quakedrive.studies.paper import _KERNEL_WARMUP
@@ -58,6 +68,7 @@ def compiled_kernels():
     if not is_cached(lanes.run_block):
         jobs.append(CompileAhead(_KERNEL_WARMUP))
         jobs.append(CompileAhead(_LANE_BRAKING_WARMUP))
+        jobs.append(CompileAhead(_LANE_CURVED_WARMUP))
     if not is_cached(kernel.run_batch):
         jobs.append(CompileAhead(_SCALAR_WARMUP))
     for job in jobs:

@@ -120,8 +120,9 @@ def test_the_lane_kernel_runs_everything_but_a_fixed_slip_ratio():
 
 
 def test_the_lane_evaluation_compiles_to_packed_code():
-    """The vector loops of eval_lanes are vectorised: packed double arithmetic dominates
-    (compiled here without the cache: numba inspects only what it compiled itself)."""
+    """The vector loops of eval_lanes are vectorised: packed double arithmetic dominates, in
+    the general form and in the flat-tyre form (E = 0; compiled here without the cache:
+    numba inspects only what it compiled itself)."""
     from numba import njit
 
     import quakedrive.lanes as LN
@@ -133,9 +134,50 @@ def test_the_lane_evaluation_compiles_to_packed_code():
     wk = np.zeros(LN.NW * LN.LANES)
     wk[LN.R_YT * LN.LANES : (LN.R_YT + 1) * LN.LANES] = 27.0
     wk[LN.R_ACT * LN.LANES : (LN.R_ACT + 1) * LN.LANES] = 1.0
-    f(wk, tuple(pack_parameters(get_vehicle("compact"))))
-    packed, scalar = _packed_fraction(next(iter(f.inspect_asm().values())))
-    assert packed > 500 and packed > 10 * scalar, (packed, scalar)
+    p = tuple(pack_parameters(get_vehicle("compact")))
+    f(wk, p)
+    f(wk, p, False, True)
+    for asm in f.inspect_asm().values():
+        packed, scalar = _packed_fraction(asm)
+        assert packed > 500 and packed > 10 * scalar, (packed, scalar)
+
+
+def test_the_flat_tyre_form_gives_the_general_forms_numbers():
+    """For a tyre with E = 0 the flat form of eval_lanes (E the constant 0) writes the same
+    work array bit for bit as the general form (E read at run time, selects), on states
+    from straight running to beyond the force peak, with and without a braking demand."""
+    import quakedrive.lanes as LN
+    from quakedrive.model import S_PSI, S_R, S_U, S_V, S_Z1, S_Z2, pack_parameters
+    from quakedrive.vehicle import get_vehicle
+
+    p = tuple(pack_parameters(get_vehicle("compact")))
+    assert p[LN.P_ELAT] == 0.0
+    rng = np.random.default_rng(7)
+    for braking in (False, True):
+        for _ in range(20):
+            wk = np.zeros(LN.NW * LN.LANES)
+            row = lambda r: slice(r * LN.LANES, (r + 1) * LN.LANES)  # noqa: E731
+            wk[row(LN.R_YT + S_U)] = rng.uniform(2.0, 40.0, LN.LANES)
+            wk[row(LN.R_YT + S_V)] = rng.uniform(-3.0, 3.0, LN.LANES)
+            wk[row(LN.R_YT + S_R)] = rng.uniform(-0.8, 0.8, LN.LANES)
+            wk[row(LN.R_YT + S_PSI)] = rng.uniform(-1.0, 1.0, LN.LANES)
+            wk[row(LN.R_YT + S_Z1)] = rng.uniform(-0.01, 0.01, LN.LANES)
+            wk[row(LN.R_YT + S_Z2)] = rng.uniform(-0.02, 0.02, LN.LANES)
+            for j in range(3):
+                wk[row(LN.R_G + j)] = rng.uniform(-8.0, 8.0, LN.LANES)
+            wk[row(LN.R_DD)] = rng.uniform(-0.05, 0.05, LN.LANES)
+            if braking:
+                wk[row(LN.R_AD)] = rng.uniform(0.0, 6.0, LN.LANES)
+            wk[row(LN.R_ACT)] = (rng.uniform(size=LN.LANES) < 0.8).astype(float)
+            general, flat = wk.copy(), wk.copy()
+            if braking:
+                LN.eval_lanes(general, p, True)
+                LN.eval_lanes(flat, p, True, True)
+            else:
+                LN.eval_lanes(general, p)
+                LN.eval_lanes(flat, p, False, True)
+            assert np.array_equal(general, flat, equal_nan=True)
+            assert np.isfinite(general).all()
 
 
 # -- the driver in lanes ----------------------------------------------------------------------

@@ -127,6 +127,7 @@ from quakedrive.model import (
     P_C2,
     P_CPHI,
     P_D,
+    P_ELAT,
     P_FT_MAX,
     P_H0,
     P_HRC,
@@ -258,7 +259,7 @@ def _store_outputs(wk, ln, out) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def eval_lanes(wk, p, braking=False) -> None:
+def eval_lanes(wk, p, braking=False, flat=False) -> None:
     """The derivatives of every lane: :func:`quakedrive.model.evaluate` (open loop) in SoA.
 
     ``wk`` is the block's work array (rows of LANES, offsets ``R_*``): in it the stage states
@@ -271,7 +272,14 @@ def eval_lanes(wk, p, braking=False) -> None:
     ``braking`` is left out (its default: a compile-time False) for blocks that do not brake,
     so that their loop has no braking code at all: with a run-time demand the compiler keeps
     the braking branch of :func:`quakedrive.model.loop_iteration` as selects in every lane.
+    ``flat`` (True only for a tyre whose curvature factor E is 0) is the same kind of
+    specialisation: the tyres take E as the constant 0 (``curved`` of
+    :func:`quakedrive.model.tyre_eval_full`), the same numbers without the arctangent that
+    the selects would compute and discard.
     """
+    # a plain bool (not a literal) into loop_iteration: one compilation of it for both forms,
+    # and LLVM folds the constant when it inlines it (as with ``first`` below)
+    curved = bool(0) if flat else bool(1)
     roll = p[P_ROLL_DYN] != 0.0
     m2 = p[P_M2]
     maxit = int(p[P_MAXIT])
@@ -348,6 +356,7 @@ def eval_lanes(wk, p, braking=False) -> None:
             bool(1),  # first: a plain bool, not the literal True (see below)
             p,
             False,
+            curved,
         )
         delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, done = out[:13]
         wk[(R_C + 17) * LANES + ln] = 1.0  # iterations
@@ -426,6 +435,7 @@ def eval_lanes(wk, p, braking=False) -> None:
                 bool(0),  # first: typed as a plain bool like bool(1) above, so numba compiles
                 p,  # loop_iteration (and tyre_eval_full) once, not once per literal; LLVM
                 False,  # folds the constant when it inlines them (the same machine code)
+                curved,
             )
             delta, alt, atr = out[:3]  # rows 3-11 (-J^-1) pass through unchanged
             done = out[12]
@@ -561,6 +571,7 @@ def run_block(
     dp,
     bp,
     with_braking=None,
+    flat_tyre=None,
 ):
     """Integrate up to LANES cases (open loop, driver, braking) together;
     :func:`quakedrive.kernel.run_case` for each of them (same arguments per case; ``scales``,
@@ -569,7 +580,8 @@ def run_block(
 
     ``with_braking`` is left out (None: numba prunes the braking branch before typing, so
     only the open loop's :func:`eval_lanes` is compiled) unless ``bp`` brakes (then True);
-    :func:`run_batch_lanes` checks.
+    :func:`run_batch_lanes` checks.  ``flat_tyre`` likewise: True when the tyre's curvature
+    factor E is 0 (:func:`eval_lanes` ``flat``), else left out.
 
     Braking as in ``run_case``: from t_brake the demand :func:`brake_fade` of each lane's
     stage speed enters the loop (row R_AD); each lane's sub-step that contains t_brake is
@@ -797,9 +809,14 @@ def run_block(
                     if not _any_active(act):  # every lane is past its sub-steps or stopped
                         continue
                     if with_braking is None:  # the open loop's specialisation (no braking code)
-                        eval_lanes(wk, p)
-                    else:
+                        if flat_tyre is None:
+                            eval_lanes(wk, p)
+                        else:
+                            eval_lanes(wk, p, False, True)
+                    elif flat_tyre is None:
                         eval_lanes(wk, p, True)
+                    else:
+                        eval_lanes(wk, p, True, True)
                     for ln in range(nl):
                         if act[ln] == 0.0:
                             continue
@@ -1033,7 +1050,10 @@ def run_batch_lanes(
     # hot loop does no reference counting on an array
     pt = tuple(float(x) for x in p)
     ncase = scales.size
-    extra = () if with_braking is None else (True,)
+    # the specialisations of run_block, by keyword so that the one left out stays "omitted"
+    extra = {} if with_braking is None else {"with_braking": True}
+    if p[P_ELAT] == 0.0:  # a tyre without curvature factor: eval_lanes' flat form
+        extra["flat_tyre"] = True
 
     def block(b: int) -> None:
         c0 = b * LANES
@@ -1041,7 +1061,7 @@ def run_batch_lanes(
         hb = hist[c0:c1] if history else hist
         run_block(
             gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt,
-            history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp, *extra,
+            history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp, **extra,
         )  # fmt: skip
 
     parallel_for((ncase + LANES - 1) // LANES, block)

@@ -443,7 +443,9 @@ def pitch_angle(a_lt: float, m2: float, h: float, k2: float, lf: float, lr: floa
 
 
 @njit(cache=True, error_model="numpy", forceinline=True)
-def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, with_slip=True):
+def tyre_eval_full(
+    beta: float, w_n: float, p: np.ndarray, want_slope: bool, with_slip=True, curved=True
+):
     """One tyre with the slopes for the Newton step of :func:`solve_loop`.
 
     Returns ``(Fy [N], Fx [N], SAT [N m], dSAT/dbeta [N m/rad], D [N], saturated,
@@ -465,7 +467,11 @@ def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, wit
     kernels, so that the scalar and the lane kernel give the same numbers.  ``with_slip`` =
     False is the lane kernel's form: the longitudinal force of a fixed slip ratio left out
     (Fx = 0, as with ``P_SLIP`` = 0; the lane kernel runs only without one: no libm call
-    (exp) is left in its vector loop) and the branch-free arctangent.
+    (exp) is left in its vector loop) and the branch-free arctangent.  ``curved`` = False
+    (the lane kernel's form for a tyre whose curvature factor E is 0, ``lanes.run_batch_lanes``
+    checks) takes E as the constant 0: phi = B beta as with the run-time E = 0, the same
+    number, but the compiler then leaves out the arctangent of B beta that branch-free code
+    would compute and throw away (a fifth of an iteration, docs/performance.md).
     """
     if w_n <= 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -477,7 +483,7 @@ def tyre_eval_full(beta: float, w_n: float, p: np.ndarray, want_slope: bool, wit
     qq = 1.0 + q * q
     # B = BCD/(C D) (9d), BCD = a3 sin(2 arctan q) = a3 2q/(1 + q^2) (9a): one division
     b = p[P_A3] * (2.0 * q) * p[P_INV_CLAT] / (qq * d)
-    e = p[P_ELAT]
+    e = p[P_ELAT] if curved else 0.0
     bb = b * beta
     if with_slip:  # the scalar kernel: vecmath's arctangent with branches (the same numbers)
         phi = bb if e == 0.0 else bb - e * (bb - vecmath.atan_scalar(bb))
@@ -753,6 +759,7 @@ def loop_setup(beta, vv, r, h, dw, p):
 def loop_iteration(
     g11, g12, g21, g22, w0f, w0r, pl, pt, h, gxl, gyl, wsus, delta_d, a_dem,
     delta, alt, atr, i11, i12, i13, i21, i22, i23, i31, i32, i33, first, p, with_slip=True,
+    curved=True,
 ):  # fmt: skip
     """One chord-Newton iteration of :func:`solve_loop` at the iterate (delta, a_LT, a_TR):
     the loads (13)-(15), the four tyres, the body-axis forces (11), the residuals of (17),
@@ -784,13 +791,17 @@ def loop_iteration(
         wtr = m2 * atr * hrc / d + wsus
     w11, w12, w21, w22 = tyre_loads(w0f, w0r, wtp, wtr)  # (14), (15)
     fy11, fx11, t11, q11, d11, s11, y11, yw11, xw11, tw11 = tyre_eval_full(
-        g11 - delta, w11, p, first, with_slip
+        g11 - delta, w11, p, first, with_slip, curved
     )
     fy12, fx12, t12, q12, d12, s12, y12, yw12, xw12, tw12 = tyre_eval_full(
-        g12 - delta, w12, p, first, with_slip
+        g12 - delta, w12, p, first, with_slip, curved
     )
-    fy21, fx21, _, _, d21, s21, _, yw21, xw21, _ = tyre_eval_full(g21, w21, p, first, with_slip)
-    fy22, fx22, _, _, d22, s22, _, yw22, xw22, _ = tyre_eval_full(g22, w22, p, first, with_slip)
+    fy21, fx21, _, _, d21, s21, _, yw21, xw21, _ = tyre_eval_full(
+        g21, w21, p, first, with_slip, curved
+    )
+    fy22, fx22, _, _, d22, s22, _, yw22, xw22, _ = tyre_eval_full(
+        g22, w22, p, first, with_slip, curved
+    )
     if braking:  # the demand's shares replace the fixed slip ratio (D11), ellipse (D13)
         wsum = max(w11, 0.0) + max(w12, 0.0) + max(w21, 0.0) + max(w22, 0.0)
         fx11, e11, xw11, sh11 = brake_wheel(f_dem, w11, wsum, p)
