@@ -34,7 +34,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from quakedrive import vecmath
 from quakedrive.driver import law
@@ -541,6 +542,31 @@ def eval_lanes(wk, p, braking=False, flat=False) -> None:
         _store_if(wk, (R_AUX + A_ADEM) * LANES + ln, 0.0, a)
 
 
+def _evaluate(wk, p, with_braking, flat_tyre) -> None:
+    """:func:`eval_lanes` in the form that :func:`run_block`'s specialisation arguments name
+    (None or left out: not braking / the general tyre; True: braking / the flat tyre).
+
+    Chosen by the arguments' *types* when :func:`run_block` is compiled
+    (:func:`_evaluate_overload`), so that only the form a run calls is compiled.  numba's own
+    pruning of ``x is None`` branches does not do it: an argument passed from Python as True
+    is typed ``boolean``, not a literal, so both branches are typed and both forms of
+    ``eval_lanes`` compiled (~2 s of a cold compile for the dead one, measured)."""
+    raise NotImplementedError("compiled code only (numba overload)")
+
+
+@overload(_evaluate, jit_options={"cache": True, "error_model": "numpy"})
+def _evaluate_overload(wk, p, with_braking, flat_tyre):
+    brakes = not isinstance(with_braking, (types.NoneType, types.Omitted))
+    flat = not isinstance(flat_tyre, (types.NoneType, types.Omitted))
+    if brakes and flat:
+        return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p, True, True)
+    if brakes:
+        return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p, True)
+    if flat:
+        return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p, False, True)
+    return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p)
+
+
 @njit(cache=True, error_model="numpy", forceinline=True)
 def _any_active(act) -> bool:
     """Whether any lane of the mask ``act`` (1.0 / 0.0) evaluates (a loop, not ``act.sum()``:
@@ -808,15 +834,7 @@ def run_block(
                             ad[ln] = brake_fade(yt[S_U, ln], u_t, a_b, BRAKE_FADE_SPEED)
                     if not _any_active(act):  # every lane is past its sub-steps or stopped
                         continue
-                    if with_braking is None:  # the open loop's specialisation (no braking code)
-                        if flat_tyre is None:
-                            eval_lanes(wk, p)
-                        else:
-                            eval_lanes(wk, p, False, True)
-                    elif flat_tyre is None:
-                        eval_lanes(wk, p, True)
-                    else:
-                        eval_lanes(wk, p, True, True)
+                    _evaluate(wk, p, with_braking, flat_tyre)  # eval_lanes' specialisation
                     for ln in range(nl):
                         if act[ln] == 0.0:
                             continue
