@@ -17,8 +17,8 @@ that other work on a shared machine counts less; the ratios are formed from the 
 these side-by-side runs.  The all-threads row is wall time, interleaved with the same batch on
 one thread (wall time too), and reported as a parallel speed-up (never above the thread count).
 
-Also printed: ns per case-step (one RK4 sub-step = 4 evaluations of the derivatives) against
-an estimate of the machine's limit, and the peak memory of a 10,000-case batch of a 60 s record
+Also printed: ns per case-step (one RK4 sub-step = 4 evaluations of the derivatives) and the
+peak memory of a 10,000-case batch of a 60 s record
 in summary mode (tracemalloc for Python/numpy allocations, ru_maxrss for the process).
 
 Goals: >= 500x per case on one core; < 1 GB for the 10,000-case batch.
@@ -32,7 +32,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import resource
 import sys
@@ -126,25 +125,6 @@ def on_threads(n: int, fn):
     return run
 
 
-@numba.njit(cache=True)
-def _transcendental_probe(n):
-    acc = 0.0
-    x = 0.1
-    for i in range(n):
-        x = 0.1 + 1e-9 * i
-        acc += math.sin(1.3 * math.atan(x)) + math.cos(x)
-    return acc
-
-
-def transcendental_ns() -> float:
-    """Measured cost of one libm transcendental call in a compiled loop [ns]."""
-    _transcendental_probe(10)
-    n = 5_000_000
-    t0 = time.perf_counter()
-    _transcendental_probe(n)
-    return (time.perf_counter() - t0) / (3 * n) * 1e9
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="shorter record, fewer cases")
@@ -197,21 +177,13 @@ def main() -> None:
                           args.repeat, warmup=False)[0]  # fmt: skip
 
     steps, iters = info["steps"], info["iters"]
-    # machine limit estimate: libm calls per case-step (4 evaluations; per loop iteration
-    # 4 x (atan + sin); per evaluation the atan of the body slip angle; the sin/cos of the steer
-    # and yaw angles are polynomials, the Newton slopes use sqrt) times the measured libm cost,
-    # plus the arithmetic (~70 flops per iteration, ~200 per evaluation with the 3 x 3
-    # Jacobian of the first iteration) at 2 flops/cycle
-    tns = transcendental_ns()
-    per_eval_trans = iters * 4 * 2 + 1
-    per_eval_flops = iters * 70 + 200
-    clock_hz = _clock_hz()
-    limit_ns = 4 * (per_eval_trans * tns + per_eval_flops / (2 * clock_hz) * 1e9)
+    # (an earlier "estimated limit" column counted libm calls per case-step; the kernel calls
+    # none since quakedrive.vecmath, so that estimate no longer bounded anything and went)
 
     rows = []
     if base is not None:
         rows.append(("- (baseline)", 1, str(base), f"{base.median * 1e3:.0f}", "1",
-                     f"{base.median / steps * 1e9:.0f}", "-"))  # fmt: skip
+                     f"{base.median / steps * 1e9:.0f}"))  # fmt: skip
     for key in list(counts) + [f"{nc} scalar" for nc in big_counts] + [sedan]:
         t = cpu[key]
         nc = key if isinstance(key, int) else int(key.split()[0])
@@ -221,15 +193,15 @@ def main() -> None:
         per = t.median / nc
         ratio = f"{base.median / per:.0f}x" if base is not None else "n/a"
         rows.append(("1", f"{nc} ({kern})", str(t), f"{per * 1e3:.3f}", ratio,
-                     f"{per / steps * 1e9:.0f}", f"{limit_ns:.0f}"))  # fmt: skip
+                     f"{per / steps * 1e9:.0f}"))  # fmt: skip
     if par is not None:
         t = par[nthreads]
         per = t.median / counts[-1]
         rows.append((f"{nthreads} (wall)", counts[-1], str(t), f"{per * 1e3:.3f}", "-",
-                     f"{per / steps * 1e9 * nthreads:.0f} per core", "-"))  # fmt: skip
+                     f"{per / steps * 1e9 * nthreads:.0f} per core"))  # fmt: skip
     print()
     heads = ("threads", "cases", "time [s] min / median", "per case [ms] (median)")
-    heads += ("speed-up vs solve_ivp per case (medians)", "ns per case-step", "est. limit [ns]")
+    heads += ("speed-up vs solve_ivp per case (medians)", "ns per case-step")
     print(table(heads, rows))
     print(timing_note(args.repeat, "CPU (baseline, 1-thread rows)", "a 2 s warm-up batch"))
     if par is not None:
@@ -250,7 +222,6 @@ def main() -> None:
     ns_compact = cpu[nc].median / nc / steps * 1e9
     print(f"{nc} cases: the sedan (general tyre form, E != 0) {ns_sedan:.0f} ns per case-step, "
           f"the compact (flat form, E = 0) {ns_compact:.0f}, side by side")  # fmt: skip
-    print(f"libm transcendental: {tns:.1f} ns; clock {clock_hz / 1e9:.2f} GHz")
 
     # memory of a big summary-mode batch on a 60 s record
     m60 = truncate(motion, 60.0)
@@ -269,16 +240,6 @@ def main() -> None:
         f"| 60 s record, {nthreads} threads | {len(df)} | {el:.1f} | {peak / 2**20:.1f} |"
         f" {rss:.0f} |"
     )
-
-
-def _clock_hz() -> float:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("cpu mhz"):
-                return float(line.split(":")[1]) * 1e6
-    except OSError:
-        pass
-    return 2.5e9
 
 
 if __name__ == "__main__":

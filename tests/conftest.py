@@ -33,7 +33,7 @@ S.USE_LANES = False
 S.simulate_batch(m, scales=[1.0], speeds_kmh=[100.0], vehicle="compact")
 """
 )
-#: compiles the lane kernel's braking specialisation (lanes.run_block(..., True))
+#: compiles the lane kernel's braking variant (lanes.block_kernel(True, True))
 _LANE_BRAKING_WARMUP = (
     _TINY_MOTION
     + """

@@ -32,6 +32,7 @@ LONG_FUNCTIONS = {
     "io/peer_at2.py:read_peer_at2": "reader (io owner)",
     "io/text.py:read_text": "reader (io owner)",
     "reference.py:forces": "test oracle, written apart from the kernel",
+    "lanes.py:_make_run_block": "closure factory: its body is the numba kernel run_block",
 }
 
 

@@ -34,8 +34,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
-from numba.extending import overload
+from numba import njit
 
 from quakedrive import vecmath
 from quakedrive.driver import law
@@ -542,31 +541,6 @@ def eval_lanes(wk, p, braking=False, flat=False) -> None:
         _store_if(wk, (R_AUX + A_ADEM) * LANES + ln, 0.0, a)
 
 
-def _evaluate(wk, p, with_braking, flat_tyre) -> None:
-    """:func:`eval_lanes` in the form that :func:`run_block`'s specialisation arguments name
-    (None or left out: not braking / the general tyre; True: braking / the flat tyre).
-
-    Chosen by the arguments' *types* when :func:`run_block` is compiled
-    (:func:`_evaluate_overload`), so that only the form a run calls is compiled.  numba's own
-    pruning of ``x is None`` branches does not do it: an argument passed from Python as True
-    is typed ``boolean``, not a literal, so both branches are typed and both forms of
-    ``eval_lanes`` compiled (~2 s of a cold compile for the dead one, measured)."""
-    raise NotImplementedError("compiled code only (numba overload)")
-
-
-@overload(_evaluate, jit_options={"cache": True, "error_model": "numpy"})
-def _evaluate_overload(wk, p, with_braking, flat_tyre):
-    brakes = not isinstance(with_braking, (types.NoneType, types.Omitted))
-    flat = not isinstance(flat_tyre, (types.NoneType, types.Omitted))
-    if brakes and flat:
-        return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p, True, True)
-    if brakes:
-        return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p, True)
-    if flat:
-        return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p, False, True)
-    return lambda wk, p, with_braking, flat_tyre: eval_lanes(wk, p)
-
-
 @njit(cache=True, error_model="numpy", forceinline=True)
 def _any_active(act) -> bool:
     """Whether any lane of the mask ``act`` (1.0 / 0.0) evaluates (a loop, not ``act.sum()``:
@@ -577,466 +551,508 @@ def _any_active(act) -> bool:
     return False
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_block(
-    gx,
-    gy,
-    gz,
-    dt,
-    nsub,
-    scales,
-    speeds,
-    vg_peak,
-    p,
-    env_dt,
-    history,
-    hist,
-    summ,
-    env,
-    ev,
-    dp,
-    bp,
-    with_braking=None,
-    flat_tyre=None,
-):
-    """Integrate up to LANES cases (open loop, driver, braking) together;
-    :func:`quakedrive.kernel.run_case` for each of them (same arguments per case; ``scales``,
-    ``speeds``, ``summ``, ``env``, ``ev``, ``dp`` and, in history mode, ``hist`` hold the
-    block's cases, at most LANES; ``bp`` the braking parameters of every case).
+def _make_run_block(BRAKING: bool, FLAT: bool):
+    """:func:`run_block` with the form of :func:`eval_lanes` it calls fixed: ``BRAKING`` (the
+    braking demand enters the loop) and ``FLAT`` (the flat-tyre form, E = 0).
 
-    ``with_braking`` is left out (None: numba prunes the braking branch before typing, so
-    only the open loop's :func:`eval_lanes` is compiled) unless ``bp`` brakes (then True);
-    :func:`run_batch_lanes` checks.  ``flat_tyre`` likewise: True when the tyre's curvature
-    factor E is 0 (:func:`eval_lanes` ``flat``), else left out.
+    The two flags are the closure's constants, so numba prunes the branches of the other
+    forms before typing and a run compiles only the form it calls (its cache keeps each
+    variant apart: numba's cache key holds a closure's cell contents).  Not arguments: numba
+    prunes an ``x is None`` branch only when ``x`` is None or left out, and an argument passed
+    from Python as True is typed ``boolean``, not a literal, so both branches were typed and
+    the dead form of ``eval_lanes`` compiled as well (measured: 2.2 s of the flat form's cold
+    compile, 1.9 s of the braking form's); an overload choosing the form by type cost a
+    wrapper's compilation instead (~1 s)."""
 
-    Braking as in ``run_case``: from t_brake the demand :func:`brake_fade` of each lane's
-    stage speed enters the loop (row R_AD); each lane's sub-step that contains t_brake is
-    split there into two RK4 parts.  The lanes have their own sub-step grids, so in a given
-    sub-step only some lanes split: the first part runs the splitting lanes only (the others
-    masked; skipped when no lane splits), the second part every lane (the splitting ones from
-    t_brake, the others their whole sub-step); the RK4 update follows each part for the lanes
-    that took it.
-    """
-    n = gx.size
-    nenv = env.shape[1]
-    nl = scales.size
-    y = np.zeros((NSTATE, LANES))
-    ks = np.zeros((4, NSTATE, LANES))
-    wk = np.zeros(NW * LANES)  # eval_lanes' work array; the views below are its rows
-    yt = wk[R_YT * LANES : (R_YT + NSTATE) * LANES].reshape((NSTATE, LANES))
-    aux = wk[R_AUX * LANES : (R_AUX + NAUX) * LANES].reshape((NAUX, LANES))
-    dso = wk[R_DS * LANES : (R_DS + NSTATE) * LANES].reshape((NSTATE, LANES))
-    gxs = wk[R_G * LANES : (R_G + 1) * LANES]
-    gys = wk[(R_G + 1) * LANES : (R_G + 2) * LANES]
-    gzs = wk[(R_G + 2) * LANES : (R_G + 3) * LANES]
-    act = wk[R_ACT * LANES : (R_ACT + 1) * LANES]  # evaluating now
-    ad = wk[R_AD * LANES : (R_AD + 1) * LANES]  # the braking demand of the stage
-    live = np.zeros(LANES, dtype=np.bool_)  # the case has not ended
-    nk = np.zeros(LANES, dtype=np.int64)
-    hh = np.zeros(LANES)
-    rh = np.ones(LANES)
-    max_nk = np.zeros(LANES, dtype=np.int64)
-    status = np.zeros(LANES, dtype=np.int64)
-    stop = np.zeros(LANES, dtype=np.bool_)
-    have_prev = np.zeros(LANES, dtype=np.bool_)
-    w0 = np.zeros((3, LANES))
-    w1 = np.zeros((3, LANES))
-    cnt = np.zeros((5, LANES))  # n_eval, sum_iter, max_iter, n_fail, n_short
-    v_min = np.zeros(LANES)
-    sp_prev = np.zeros(LANES)
-    t_prev = np.zeros(LANES)
-    max_y = np.zeros(LANES)
-    ie = np.zeros(LANES, dtype=np.int64)
-    rows = np.zeros(LANES, dtype=np.int64)
-    g0 = np.zeros((3, LANES))
-    dg = np.zeros((3, LANES))
-    yl = np.zeros(NSTATE)  # one lane's state and aux, contiguous, for the monitors
-    al = np.zeros(NAUX)
-    spin_beta = p[P_SPIN_BETA]
-    f_min = p[P_MIN_SPEED_FRACTION]
-    u_reg = p[P_U_REG]
-    half_d = 0.5 * p[P_D]
-    eps_t = 1e-9 * dt
-    # braking (the same for every case): t_b [s] (inf: none), the demand a_b, the target u_t
-    t_b = bp[0]
-    a_b = bp[1]
-    u_t = bp[2]
-    braking = t_b < np.inf
-    two = np.zeros(LANES, dtype=np.bool_)  # the lane's sub-step is split at t_b
-    on0 = np.zeros(LANES, dtype=np.bool_)  # braking on for the whole sub-step
-    tpa = np.zeros(LANES)  # the part's start time, step, braking switch (run_case's tp, hp)
-    hpa = np.zeros(LANES)
-    ona = np.zeros(LANES, dtype=np.bool_)
-    tsa = np.zeros(LANES)  # the stage's time
-    # the driver of each lane (run_case's): its least sub-steps, delay history and latches
-    dd = wk[R_DD * LANES : (R_DD + 1) * LANES]
-    drv = np.zeros(LANES, dtype=np.bool_)
-    nsl = np.full(LANES, nsub, dtype=np.int64)
-    nsb = np.full(LANES, nsub, dtype=np.int64)  # with braking's least count (run_case nsub_b)
-    inv_ratio = np.zeros(LANES)
-    t_go = np.full(LANES, math.inf)
-    nslot = np.ones(LANES, dtype=np.int64)
-    spacing = np.zeros(LANES)
-    tol_r = np.zeros(LANES)
-    nw = np.zeros(LANES, dtype=np.int64)
-    ic = np.zeros(LANES, dtype=np.int64)
-    t_last = np.zeros(LANES)
-    t_detect = np.full(LANES, math.inf)
-    started = np.zeros(LANES, dtype=np.bool_)
-    lat = np.zeros((3, LANES))  # theta_near, theta_far, delta_sw latched at the start (D3)
-    for ln in range(nl):
-        _init_summary(summ[ln], ev[ln], env[ln])
-        y[S_U, ln] = speeds[ln]
-        y[S_Y, ln] = dp[ln, D_Y0]
-        v_min[ln] = min(f_min * speeds[ln], speeds[ln] - abs(scales[ln]) * vg_peak)
-        live[ln] = True
-        drv[ln] = dp[ln, D_ACTIVE] != 0.0
-        if drv[ln]:
-            inv_ratio[ln] = 1.0 / dp[ln, D_RATIO]
-            t_go[ln] = dp[ln, D_T_WARN] + dp[ln, D_REACT]
-            if dp[ln, D_TAU] > 0.0:
-                nsl[ln] = max(nsub, int(math.ceil(2.0 * dt / dp[ln, D_TAU] - 1e-9)))
-        spacing[ln] = dt / nsl[ln]
-        if drv[ln]:
-            nslot[ln] = delay_slots(dp[ln, D_TAU], spacing[ln])
-        tol_r[ln] = 1e-9 * spacing[ln]
-        nsb[ln] = nsl[ln]
-        if braking:  # the fade of the demand is a mode of rate 2 a/eps (run_case)
-            need_b = 2.0 * a_b / BRAKE_FADE_SPEED * dt / (STEP_SAFETY * RK4_REAL_STABILITY)
-            nsb[ln] = max(nsl[ln], int(math.ceil(need_b)))
-        nk[ln] = nsb[ln]
-        hh[ln] = dt / nsb[ln]
-        max_nk[ln] = nsb[ln]
-    most = 0  # the longest delay history of the block (a loop: np.max would be one more
-    for ln in range(LANES):  # compilation, of numba's generic reduction, on a cold cache)
-        most = max(most, nslot[ln])
-    rt = np.zeros((LANES, most))  # each lane's delay history (kernel._delay_read)
-    rv = np.zeros((LANES, most, 4))
-    k = 0
-    while k < n:
-        last = k == n - 1
-        ns_max = 0
+    @njit(cache=True, error_model="numpy", nogil=True)
+    def run_block(
+        gx,
+        gy,
+        gz,
+        dt,
+        nsub,
+        scales,
+        speeds,
+        vg_peak,
+        p,
+        env_dt,
+        history,
+        hist,
+        summ,
+        env,
+        ev,
+        dp,
+        bp,
+    ):
+        """Integrate up to LANES cases (open loop, driver, braking) together;
+        :func:`quakedrive.kernel.run_case` for each of them (same arguments per case; ``scales``,
+        ``speeds``, ``summ``, ``env``, ``ev``, ``dp`` and, in history mode, ``hist`` hold the
+        block's cases, at most LANES; ``bp`` the braking parameters of every case).
+
+        The form of :func:`eval_lanes` it calls is its closure's (:func:`block_kernel`:
+        ``BRAKING`` when ``bp`` brakes, ``FLAT`` for a tyre whose curvature factor E is 0);
+        :func:`run_batch_lanes` chooses.
+
+        Braking as in ``run_case``: from t_brake the demand :func:`brake_fade` of each lane's
+        stage speed enters the loop (row R_AD); each lane's sub-step that contains t_brake is
+        split there into two RK4 parts.  The lanes have their own sub-step grids, so in a given
+        sub-step only some lanes split: the first part runs the splitting lanes only (the others
+        masked; skipped when no lane splits), the second part every lane (the splitting ones from
+        t_brake, the others their whole sub-step); the RK4 update follows each part for the lanes
+        that took it.
+        """
+        n = gx.size
+        nenv = env.shape[1]
+        nl = scales.size
+        y = np.zeros((NSTATE, LANES))
+        ks = np.zeros((4, NSTATE, LANES))
+        wk = np.zeros(NW * LANES)  # eval_lanes' work array; the views below are its rows
+        yt = wk[R_YT * LANES : (R_YT + NSTATE) * LANES].reshape((NSTATE, LANES))
+        aux = wk[R_AUX * LANES : (R_AUX + NAUX) * LANES].reshape((NAUX, LANES))
+        dso = wk[R_DS * LANES : (R_DS + NSTATE) * LANES].reshape((NSTATE, LANES))
+        gxs = wk[R_G * LANES : (R_G + 1) * LANES]
+        gys = wk[(R_G + 1) * LANES : (R_G + 2) * LANES]
+        gzs = wk[(R_G + 2) * LANES : (R_G + 3) * LANES]
+        act = wk[R_ACT * LANES : (R_ACT + 1) * LANES]  # evaluating now
+        ad = wk[R_AD * LANES : (R_AD + 1) * LANES]  # the braking demand of the stage
+        live = np.zeros(LANES, dtype=np.bool_)  # the case has not ended
+        nk = np.zeros(LANES, dtype=np.int64)
+        hh = np.zeros(LANES)
+        rh = np.ones(LANES)
+        max_nk = np.zeros(LANES, dtype=np.int64)
+        status = np.zeros(LANES, dtype=np.int64)
+        stop = np.zeros(LANES, dtype=np.bool_)
+        have_prev = np.zeros(LANES, dtype=np.bool_)
+        w0 = np.zeros((3, LANES))
+        w1 = np.zeros((3, LANES))
+        cnt = np.zeros((5, LANES))  # n_eval, sum_iter, max_iter, n_fail, n_short
+        v_min = np.zeros(LANES)
+        sp_prev = np.zeros(LANES)
+        t_prev = np.zeros(LANES)
+        max_y = np.zeros(LANES)
+        ie = np.zeros(LANES, dtype=np.int64)
+        rows = np.zeros(LANES, dtype=np.int64)
+        g0 = np.zeros((3, LANES))
+        dg = np.zeros((3, LANES))
+        yl = np.zeros(NSTATE)  # one lane's state and aux, contiguous, for the monitors
+        al = np.zeros(NAUX)
+        spin_beta = p[P_SPIN_BETA]
+        f_min = p[P_MIN_SPEED_FRACTION]
+        u_reg = p[P_U_REG]
+        half_d = 0.5 * p[P_D]
+        eps_t = 1e-9 * dt
+        # braking (the same for every case): t_b [s] (inf: none), the demand a_b, the target u_t
+        t_b = bp[0]
+        a_b = bp[1]
+        u_t = bp[2]
+        braking = t_b < np.inf
+        two = np.zeros(LANES, dtype=np.bool_)  # the lane's sub-step is split at t_b
+        on0 = np.zeros(LANES, dtype=np.bool_)  # braking on for the whole sub-step
+        tpa = np.zeros(LANES)  # the part's start time, step, braking switch (run_case's tp, hp)
+        hpa = np.zeros(LANES)
+        ona = np.zeros(LANES, dtype=np.bool_)
+        tsa = np.zeros(LANES)  # the stage's time
+        # the driver of each lane (run_case's): its least sub-steps, delay history and latches
+        dd = wk[R_DD * LANES : (R_DD + 1) * LANES]
+        drv = np.zeros(LANES, dtype=np.bool_)
+        nsl = np.full(LANES, nsub, dtype=np.int64)
+        nsb = np.full(LANES, nsub, dtype=np.int64)  # with braking's least count (run_case nsub_b)
+        inv_ratio = np.zeros(LANES)
+        t_go = np.full(LANES, math.inf)
+        nslot = np.ones(LANES, dtype=np.int64)
+        spacing = np.zeros(LANES)
+        tol_r = np.zeros(LANES)
+        nw = np.zeros(LANES, dtype=np.int64)
+        ic = np.zeros(LANES, dtype=np.int64)
+        t_last = np.zeros(LANES)
+        t_detect = np.full(LANES, math.inf)
+        started = np.zeros(LANES, dtype=np.bool_)
+        lat = np.zeros((3, LANES))  # theta_near, theta_far, delta_sw latched at the start (D3)
         for ln in range(nl):
-            stop[ln] = not live[ln]
-            if not live[ln]:
-                continue
-            if not last:
-                nk_new = substeps_of(
-                    y[S_U, ln], y[S_V, ln], y[S_R, ln], aux[A_W, ln], aux[A_W + 1, ln],
-                    aux[A_W + 2, ln], aux[A_W + 3, ln], nsb[ln], dt, p,
-                )  # fmt: skip
-                if nk_new > NSUB_MAX:
-                    status[ln] = STATUS_UNSTABLE
-                    live[ln] = False
-                    stop[ln] = True
+            _init_summary(summ[ln], ev[ln], env[ln])
+            y[S_U, ln] = speeds[ln]
+            y[S_Y, ln] = dp[ln, D_Y0]
+            v_min[ln] = min(f_min * speeds[ln], speeds[ln] - abs(scales[ln]) * vg_peak)
+            live[ln] = True
+            drv[ln] = dp[ln, D_ACTIVE] != 0.0
+            if drv[ln]:
+                inv_ratio[ln] = 1.0 / dp[ln, D_RATIO]
+                t_go[ln] = dp[ln, D_T_WARN] + dp[ln, D_REACT]
+                if dp[ln, D_TAU] > 0.0:
+                    nsl[ln] = max(nsub, int(math.ceil(2.0 * dt / dp[ln, D_TAU] - 1e-9)))
+            spacing[ln] = dt / nsl[ln]
+            if drv[ln]:
+                nslot[ln] = delay_slots(dp[ln, D_TAU], spacing[ln])
+            tol_r[ln] = 1e-9 * spacing[ln]
+            nsb[ln] = nsl[ln]
+            if braking:  # the fade of the demand is a mode of rate 2 a/eps (run_case)
+                need_b = 2.0 * a_b / BRAKE_FADE_SPEED * dt / (STEP_SAFETY * RK4_REAL_STABILITY)
+                nsb[ln] = max(nsl[ln], int(math.ceil(need_b)))
+            nk[ln] = nsb[ln]
+            hh[ln] = dt / nsb[ln]
+            max_nk[ln] = nsb[ln]
+        most = 0  # the longest delay history of the block (a loop: np.max would be one more
+        for ln in range(LANES):  # compilation, of numba's generic reduction, on a cold cache)
+            most = max(most, nslot[ln])
+        rt = np.zeros((LANES, most))  # each lane's delay history (kernel._delay_read)
+        rv = np.zeros((LANES, most, 4))
+        k = 0
+        while k < n:
+            last = k == n - 1
+            ns_max = 0
+            for ln in range(nl):
+                stop[ln] = not live[ln]
+                if not live[ln]:
                     continue
-                if nk_new != nk[ln]:
-                    rh[ln] = nk[ln] / nk_new
-                    nk[ln] = nk_new
-                    hh[ln] = dt / nk_new
-                max_nk[ln] = max(max_nk[ln], nk[ln])
-            ns_max = max(ns_max, 1 if last else nk[ln])
-            sc = scales[ln]
-            for j, g in enumerate((gx, gy, gz)):
-                g0[j, ln] = g[k] * sc
-                dg[j, ln] = 0.0 if last else g[k + 1] * sc - g0[j, ln]
-        for s in range(ns_max):
-            nsplit = 0
-            for ln in range(nl):  # lanes past their own sub-step count wait
-                if live[ln] and not last and s >= nk[ln]:
-                    stop[ln] = True
-                two[ln] = False
-                on0[ln] = False
-                if braking and not stop[ln]:  # on, off, or split at t_b (run_case)
-                    t = (k + s / nk[ln]) * dt
-                    on0[ln] = t_b <= t + eps_t
-                    two[ln] = not on0[ln] and not last and t_b < t + hh[ln] - eps_t
-                    if two[ln]:
-                        nsplit += 1
-            for part in range(2):
-                if part == 0 and nsplit == 0:  # no lane splits: one part (the open loop)
-                    continue
-                for ln in range(nl):  # the part of each lane: start, step, braking
-                    t = (k + s / nk[ln]) * dt
-                    tpa[ln] = t
-                    hpa[ln] = hh[ln]
-                    ona[ln] = on0[ln]
-                    if two[ln]:
-                        if part == 0:
-                            hpa[ln] = t_b - t
-                        else:
-                            tpa[ln] = t_b
-                            hpa[ln] = t + hh[ln] - t_b
-                            ona[ln] = True
-                for stage in range(4):
-                    for ln in range(LANES):
-                        act[ln] = 0.0 if (ln >= nl or stop[ln]) else 1.0
-                        if part == 0 and not two[ln]:  # only the splitting lanes
-                            act[ln] = 0.0
-                        if act[ln] == 0.0:
-                            continue
-                        nkl = nk[ln]
-                        h = hpa[ln]  # the part's step (the sub-step's unless split)
-                        tp = tpa[ln]
-                        if stage == 0:  # the derivative at the current state (time tp)
-                            ts = tp
-                            f = (tp - k * dt) / dt if (two[ln] and part == 1) else s / nkl
-                            for i in range(NSTATE):
-                                yt[i, ln] = y[i, ln]
-                        elif stage == 1:  # tp + h/2
-                            ts = tp + 0.5 * h
-                            f = (ts - k * dt) / dt if two[ln] else (s + 0.5) / nkl
-                            for i in range(NSTATE):
-                                yt[i, ln] = y[i, ln] + 0.5 * h * ks[0, i, ln]
-                            if have_prev[ln]:  # linear predictor from the previous sub-step
-                                if rh[ln] == 1.0:
-                                    aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * (
-                                        w1[0, ln] - w0[0, ln]
-                                    )
-                                    aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * (w1[1, ln] - w0[1, ln])
-                                    aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * (w1[2, ln] - w0[2, ln])
-                                else:
-                                    r_ = rh[ln]
-                                    aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * r_ * (
-                                        w1[0, ln] - w0[0, ln]
-                                    )
-                                    aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * r_ * (
-                                        w1[1, ln] - w0[1, ln]
-                                    )
-                                    aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * r_ * (
-                                        w1[2, ln] - w0[2, ln]
-                                    )
-                                    rh[ln] = 1.0
-                            for j in range(3):
-                                w0[j, ln] = w1[j, ln]
-                            have_prev[ln] = True
-                        elif stage == 2:  # tp + h/2 again
-                            ts = tp + 0.5 * h
-                            f = (ts - k * dt) / dt if two[ln] else (s + 0.5) / nkl
-                            for i in range(NSTATE):
-                                yt[i, ln] = y[i, ln] + 0.5 * h * ks[1, i, ln]
-                        else:  # tp + h
-                            ts = tp + h
-                            f = (ts - k * dt) / dt if two[ln] else (s + 1.0) / nkl
-                            for i in range(NSTATE):
-                                yt[i, ln] = y[i, ln] + h * ks[2, i, ln]
-                            aux[A_DELTA_NEXT, ln] = 2.0 * aux[A_DELTA_NEXT, ln] - w1[0, ln]
-                            aux[A_ALT_NEXT, ln] = 2.0 * aux[A_ALT_NEXT, ln] - w1[1, ln]
-                            aux[A_ATR_NEXT, ln] = 2.0 * aux[A_ATR_NEXT, ln] - w1[2, ln]
-                        tsa[ln] = ts
-                        gxs[ln] = g0[0, ln] + dg[0, ln] * f
-                        dd[ln] = yt[S_DSW, ln] * inv_ratio[ln]
-                        gys[ln] = g0[1, ln] + dg[1, ln] * f
-                        gzs[ln] = g0[2, ln] + dg[2, ln] * f
-                        # the driver's demand at this stage's speed (D10), 0 before t_brake
-                        ad[ln] = 0.0
-                        if ona[ln]:
-                            ad[ln] = brake_fade(yt[S_U, ln], u_t, a_b, BRAKE_FADE_SPEED)
-                    if not _any_active(act):  # every lane is past its sub-steps or stopped
+                if not last:
+                    nk_new = substeps_of(
+                        y[S_U, ln], y[S_V, ln], y[S_R, ln], aux[A_W, ln], aux[A_W + 1, ln],
+                        aux[A_W + 2, ln], aux[A_W + 3, ln], nsb[ln], dt, p,
+                    )  # fmt: skip
+                    if nk_new > NSUB_MAX:
+                        status[ln] = STATUS_UNSTABLE
+                        live[ln] = False
+                        stop[ln] = True
                         continue
-                    _evaluate(wk, p, with_braking, flat_tyre)  # eval_lanes' specialisation
-                    for ln in range(nl):
-                        if act[ln] == 0.0:
-                            continue
-                        aux[A_ADEM, ln] = ad[ln]  # evaluate's A_ADEM (eval_lanes writes 0)
-                        tp = tpa[ln]
-                        ts = tsa[ln]
-                        lp = part if two[ln] else 0  # run_case's part of this lane
-                        for i in range(NSTATE):
-                            ks[stage, i, ln] = dso[i, ln]
-                        if drv[ln]:  # run_case's driver code, statement for statement
-                            d_near = dp[ln, D_NEAR]
-                            t_far = dp[ln, D_FAR_T]
-                            tau = dp[ln, D_TAU]
-                            if stage == 0:
-                                # a delay-history sample: the angles and their exact rates at tp
-                                if nw[ln] == 0 or tp - t_last[ln] >= spacing[ln] - tol_r[ln]:
-                                    sn = nw[ln] % nslot[ln]
-                                    rt[ln, sn] = tp
-                                    an, af = law.near_far_angles(
-                                        y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far
-                                    )
-                                    bn, bf = law.near_far_rates(
-                                        y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln],
-                                        dso[S_U, ln], d_near, t_far,
-                                    )  # fmt: skip
-                                    rv[ln, sn, 0] = an
-                                    rv[ln, sn, 1] = bn
-                                    rv[ln, sn, 2] = af
-                                    rv[ln, sn, 3] = bf
-                                    nw[ln] += 1
-                                    t_last[ln] = tp
-                                if not started[ln]:  # detection (D8) and the start (D9)
-                                    t_detect[ln] = law.detect(
-                                        tp, aux[A_ATR, ln], y[S_Y, ln], dp[ln, D_THR_ACC],
-                                        dp[ln, D_THR_Y], t_detect[ln],
-                                    )  # fmt: skip
-                                    if t_detect[ln] < math.inf:
-                                        t_go[ln] = law.start_time(
-                                            t_detect[ln], dp[ln, D_T_WARN], dp[ln, D_REACT]
+                    if nk_new != nk[ln]:
+                        rh[ln] = nk[ln] / nk_new
+                        nk[ln] = nk_new
+                        hh[ln] = dt / nk_new
+                    max_nk[ln] = max(max_nk[ln], nk[ln])
+                ns_max = max(ns_max, 1 if last else nk[ln])
+                sc = scales[ln]
+                for j, g in enumerate((gx, gy, gz)):
+                    g0[j, ln] = g[k] * sc
+                    dg[j, ln] = 0.0 if last else g[k + 1] * sc - g0[j, ln]
+            for s in range(ns_max):
+                nsplit = 0
+                for ln in range(nl):  # lanes past their own sub-step count wait
+                    if live[ln] and not last and s >= nk[ln]:
+                        stop[ln] = True
+                    two[ln] = False
+                    on0[ln] = False
+                    if braking and not stop[ln]:  # on, off, or split at t_b (run_case)
+                        t = (k + s / nk[ln]) * dt
+                        on0[ln] = t_b <= t + eps_t
+                        two[ln] = not on0[ln] and not last and t_b < t + hh[ln] - eps_t
+                        if two[ln]:
+                            nsplit += 1
+                for part in range(2):
+                    if part == 0 and nsplit == 0:  # no lane splits: one part (the open loop)
+                        continue
+                    for ln in range(nl):  # the part of each lane: start, step, braking
+                        t = (k + s / nk[ln]) * dt
+                        tpa[ln] = t
+                        hpa[ln] = hh[ln]
+                        ona[ln] = on0[ln]
+                        if two[ln]:
+                            if part == 0:
+                                hpa[ln] = t_b - t
+                            else:
+                                tpa[ln] = t_b
+                                hpa[ln] = t + hh[ln] - t_b
+                                ona[ln] = True
+                    for stage in range(4):
+                        for ln in range(LANES):
+                            act[ln] = 0.0 if (ln >= nl or stop[ln]) else 1.0
+                            if part == 0 and not two[ln]:  # only the splitting lanes
+                                act[ln] = 0.0
+                            if act[ln] == 0.0:
+                                continue
+                            nkl = nk[ln]
+                            h = hpa[ln]  # the part's step (the sub-step's unless split)
+                            tp = tpa[ln]
+                            if stage == 0:  # the derivative at the current state (time tp)
+                                ts = tp
+                                f = (tp - k * dt) / dt if (two[ln] and part == 1) else s / nkl
+                                for i in range(NSTATE):
+                                    yt[i, ln] = y[i, ln]
+                            elif stage == 1:  # tp + h/2
+                                ts = tp + 0.5 * h
+                                f = (ts - k * dt) / dt if two[ln] else (s + 0.5) / nkl
+                                for i in range(NSTATE):
+                                    yt[i, ln] = y[i, ln] + 0.5 * h * ks[0, i, ln]
+                                if have_prev[ln]:  # linear predictor from the previous sub-step
+                                    if rh[ln] == 1.0:
+                                        aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * (
+                                            w1[0, ln] - w0[0, ln]
                                         )
-                            if started[ln] or (stage == 0 and tp >= t_go[ln] - eps_t):
-                                # the perceived angles and rates at ts - tau (tau = 0: now)
-                                if tau > 0.0:
-                                    nsl_ = nslot[ln]
-                                    thn, rn, thf, rf, icn = _delay_read(
-                                        rt[ln, :nsl_], rv[ln, :nsl_], nw[ln], ic[ln], ts - tau,
-                                        tol_r[ln],
-                                    )  # fmt: skip
-                                    ic[ln] = icn
-                                else:
-                                    thn, thf = law.near_far_angles(
-                                        yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far
-                                    )
-                                    rn, rf = law.near_far_rates(
-                                        yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln],
-                                        dso[S_U, ln], d_near, t_far,
-                                    )  # fmt: skip
-                                if not started[ln]:  # latch the law at t0 (D3)
-                                    started[ln] = True
-                                    summ[ln, K_T_START] = tp
-                                    lat[0, ln] = thn
-                                    lat[1, ln] = thf
-                                    lat[2, ln] = y[S_DSW, ln]
-                                k_far = dp[ln, D_KFAR]
-                                k_near = dp[ln, D_KNEAR]
-                                k_int = dp[ln, D_KINT]
-                                phi_max = dp[ln, D_PHIMAX]
-                                phi = law.two_point_command(
-                                    thn, thf, yt[S_DZ, ln], lat[0, ln], lat[1, ln], lat[2, ln],
-                                    k_far, k_near, k_int,
-                                )  # fmt: skip
-                                if dp[ln, D_LEAD] != 0.0:
-                                    phi += law.lead_term(
-                                        rn, rf, thn, k_far, k_near, k_int, dp[ln, D_LEAD]
-                                    )
-                                phi = law.limit_angle(phi, phi_max)
-                                ks[stage, S_DZ, ln] = law.integrator_rate(thn, phi, phi_max, k_int)
-                                ks[stage, S_DSW, ln] = law.neuromuscular_rate(
-                                    phi, yt[S_DSW, ln], dp[ln, D_TN], dp[ln, D_RATEMAX]
-                                )
-                                if not math.isfinite(thn + thf + rn + rf):
-                                    status[ln] = STATUS_DELAY  # outside the stored window
-                                    summ[ln, K_DELAY_T] = ts
-                                    stop[ln] = True
-                                    live[ln] = False
-                                    continue
-                        evl = ev[ln]
-                        if aux[A_CONV, ln] == 0.0:
-                            cnt[3, ln] += 1.0
-                            if evl[E_LOOP] < 0.0:
-                                evl[E_LOOP] = ts
-                        for i in range(4):
-                            if aux[A_W + i, ln] <= 0.0 and evl[E_LIFT + i] < 0.0:
-                                evl[E_LIFT + i] = ts
-                            if aux[A_SAT + i, ln] != 0.0 and evl[E_SAT + i] < 0.0:
-                                evl[E_SAT + i] = ts
-                        if evl[E_SIDE] < 0.0 and (
-                            (aux[A_W, ln] <= 0.0 and aux[A_W + 2, ln] <= 0.0)
-                            or (aux[A_W + 1, ln] <= 0.0 and aux[A_W + 3, ln] <= 0.0)
-                        ):
-                            evl[E_SIDE] = ts
-                        if aux[A_BRAKE_SHORT, ln] != 0.0:
-                            cnt[4, ln] += 1.0
-                            if evl[E_BRAKE] < 0.0:
-                                evl[E_BRAKE] = ts
-                        cnt[0, ln] += 1.0
-                        cnt[1, ln] += aux[A_ITER, ln]
-                        cnt[2, ln] = max(cnt[2, ln], aux[A_ITER, ln])
-                        if stage != 0:
+                                        aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * (
+                                            w1[1, ln] - w0[1, ln]
+                                        )
+                                        aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * (
+                                            w1[2, ln] - w0[2, ln]
+                                        )
+                                    else:
+                                        r_ = rh[ln]
+                                        aux[A_DELTA_NEXT, ln] = w1[0, ln] + 0.5 * r_ * (
+                                            w1[0, ln] - w0[0, ln]
+                                        )
+                                        aux[A_ALT_NEXT, ln] = w1[1, ln] + 0.5 * r_ * (
+                                            w1[1, ln] - w0[1, ln]
+                                        )
+                                        aux[A_ATR_NEXT, ln] = w1[2, ln] + 0.5 * r_ * (
+                                            w1[2, ln] - w0[2, ln]
+                                        )
+                                        rh[ln] = 1.0
+                                for j in range(3):
+                                    w0[j, ln] = w1[j, ln]
+                                have_prev[ln] = True
+                            elif stage == 2:  # tp + h/2 again
+                                ts = tp + 0.5 * h
+                                f = (ts - k * dt) / dt if two[ln] else (s + 0.5) / nkl
+                                for i in range(NSTATE):
+                                    yt[i, ln] = y[i, ln] + 0.5 * h * ks[1, i, ln]
+                            else:  # tp + h
+                                ts = tp + h
+                                f = (ts - k * dt) / dt if two[ln] else (s + 1.0) / nkl
+                                for i in range(NSTATE):
+                                    yt[i, ln] = y[i, ln] + h * ks[2, i, ln]
+                                aux[A_DELTA_NEXT, ln] = 2.0 * aux[A_DELTA_NEXT, ln] - w1[0, ln]
+                                aux[A_ALT_NEXT, ln] = 2.0 * aux[A_ALT_NEXT, ln] - w1[1, ln]
+                                aux[A_ATR_NEXT, ln] = 2.0 * aux[A_ATR_NEXT, ln] - w1[2, ln]
+                            tsa[ln] = ts
+                            gxs[ln] = g0[0, ln] + dg[0, ln] * f
+                            dd[ln] = yt[S_DSW, ln] * inv_ratio[ln]
+                            gys[ln] = g0[1, ln] + dg[1, ln] * f
+                            gzs[ln] = g0[2, ln] + dg[2, ln] * f
+                            # the driver's demand at this stage's speed (D10), 0 before t_brake
+                            ad[ln] = 0.0
+                            if ona[ln]:
+                                ad[ln] = brake_fade(yt[S_U, ln], u_t, a_b, BRAKE_FADE_SPEED)
+                        if not _any_active(act):  # every lane is past its sub-steps or stopped
                             continue
-                        w1[0, ln] = aux[A_DELTA_NEXT, ln]
-                        w1[1, ln] = aux[A_ALT_NEXT, ln]
-                        w1[2, ln] = aux[A_ATR_NEXT, ln]
-                        z = 0.0
-                        for i in range(NSTATE):
-                            z += y[i, ln] * 0.0
-                        for i in range(NAUX):
-                            z += aux[i, ln] * 0.0
-                        if not math.isfinite(z):
-                            status[ln] = STATUS_FAILED
-                            stop[ln] = True
-                            live[ln] = False
-                            continue
-                        for i in range(NSTATE):
-                            yl[i] = y[i, ln]
-                        for i in range(NAUX):
-                            al[i] = aux[i, ln]
-                        sml = summ[ln]
-                        if s == 0 and lp == 0:  # a record sample: monitor, envelope, history
-                            _monitor_point(tp, yl, al, sml, evl, dp[ln], ks[0, S_DSW, ln], p)
-                            ay = abs(yl[S_Y])
-                            if ay > max_y[ln]:
-                                max_y[ln] = ay
-                            while ie[ln] < nenv and tp >= ie[ln] * env_dt - eps_t:
-                                env[ln, ie[ln]] = max_y[ln]
-                                ie[ln] += 1
-                            if history:
-                                _write_row(hist[ln], k, yl, al)
-                            rows[ln] = k + 1
-                        speed = math.sqrt(yl[S_U] * yl[S_U] + yl[S_V] * yl[S_V])
-                        if sml[K_T_STOP] == np.inf and speed <= STOP_SPEED:
-                            sml[K_T_STOP] = tp
-                            if sp_prev[ln] > STOP_SPEED:
-                                sml[K_T_STOP] = t_prev[ln] + (tp - t_prev[ln]) * (
-                                    (sp_prev[ln] - STOP_SPEED) / (sp_prev[ln] - speed)
-                                )
-                        sp_prev[ln] = speed
-                        t_prev[ln] = tp
-                        if evl[E_SLOW] < 0.0 and (
-                            abs(yl[S_U]) < u_reg or speed - half_d * abs(yl[S_R]) < u_reg
-                        ):
-                            evl[E_SLOW] = tp
-                        vm = v_min[ln]
-                        if tp >= t_b:  # braking: against the speed the demand alone leaves
-                            v0 = speeds[ln]
-                            u_cmd = max(min(u_t, v0), v0 - a_b * (tp - t_b))
-                            vm = min(f_min * u_cmd, u_cmd - abs(scales[ln]) * vg_peak)
-                        if abs(al[A_BODY_BETA]) > spin_beta or speed < vm:
-                            status[ln] = STATUS_SPIN
-                            evl[E_SPIN] = tp
-                            if s != 0 or lp != 0:  # the state enters the maxima, not the rows
+                        if BRAKING:  # the closure's constants: numba prunes the other forms
+                            if FLAT:
+                                eval_lanes(wk, p, True, True)
+                            else:
+                                eval_lanes(wk, p, True)
+                        elif FLAT:
+                            eval_lanes(wk, p, False, True)
+                        else:  # the open loop's general form (no braking code)
+                            eval_lanes(wk, p)
+                        for ln in range(nl):
+                            if act[ln] == 0.0:
+                                continue
+                            aux[A_ADEM, ln] = ad[ln]  # evaluate's A_ADEM (eval_lanes writes 0)
+                            tp = tpa[ln]
+                            ts = tsa[ln]
+                            lp = part if two[ln] else 0  # run_case's part of this lane
+                            for i in range(NSTATE):
+                                ks[stage, i, ln] = dso[i, ln]
+                            if drv[ln]:  # run_case's driver code, statement for statement
+                                d_near = dp[ln, D_NEAR]
+                                t_far = dp[ln, D_FAR_T]
+                                tau = dp[ln, D_TAU]
+                                if stage == 0:
+                                    # a delay-history sample: the angles and their exact rates at tp
+                                    if nw[ln] == 0 or tp - t_last[ln] >= spacing[ln] - tol_r[ln]:
+                                        sn = nw[ln] % nslot[ln]
+                                        rt[ln, sn] = tp
+                                        an, af = law.near_far_angles(
+                                            y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far
+                                        )
+                                        bn, bf = law.near_far_rates(
+                                            y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln],
+                                            dso[S_U, ln], d_near, t_far,
+                                        )  # fmt: skip
+                                        rv[ln, sn, 0] = an
+                                        rv[ln, sn, 1] = bn
+                                        rv[ln, sn, 2] = af
+                                        rv[ln, sn, 3] = bf
+                                        nw[ln] += 1
+                                        t_last[ln] = tp
+                                    if not started[ln]:  # detection (D8) and the start (D9)
+                                        t_detect[ln] = law.detect(
+                                            tp, aux[A_ATR, ln], y[S_Y, ln], dp[ln, D_THR_ACC],
+                                            dp[ln, D_THR_Y], t_detect[ln],
+                                        )  # fmt: skip
+                                        if t_detect[ln] < math.inf:
+                                            t_go[ln] = law.start_time(
+                                                t_detect[ln], dp[ln, D_T_WARN], dp[ln, D_REACT]
+                                            )
+                                if started[ln] or (stage == 0 and tp >= t_go[ln] - eps_t):
+                                    # the perceived angles and rates at ts - tau (tau = 0: now)
+                                    if tau > 0.0:
+                                        nsl_ = nslot[ln]
+                                        thn, rn, thf, rf, icn = _delay_read(
+                                            rt[ln, :nsl_], rv[ln, :nsl_], nw[ln], ic[ln], ts - tau,
+                                            tol_r[ln],
+                                        )  # fmt: skip
+                                        ic[ln] = icn
+                                    else:
+                                        thn, thf = law.near_far_angles(
+                                            yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far
+                                        )
+                                        rn, rf = law.near_far_rates(
+                                            yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln],
+                                            dso[S_U, ln], d_near, t_far,
+                                        )  # fmt: skip
+                                    if not started[ln]:  # latch the law at t0 (D3)
+                                        started[ln] = True
+                                        summ[ln, K_T_START] = tp
+                                        lat[0, ln] = thn
+                                        lat[1, ln] = thf
+                                        lat[2, ln] = y[S_DSW, ln]
+                                    k_far = dp[ln, D_KFAR]
+                                    k_near = dp[ln, D_KNEAR]
+                                    k_int = dp[ln, D_KINT]
+                                    phi_max = dp[ln, D_PHIMAX]
+                                    phi = law.two_point_command(
+                                        thn, thf, yt[S_DZ, ln], lat[0, ln], lat[1, ln], lat[2, ln],
+                                        k_far, k_near, k_int,
+                                    )  # fmt: skip
+                                    if dp[ln, D_LEAD] != 0.0:
+                                        phi += law.lead_term(
+                                            rn, rf, thn, k_far, k_near, k_int, dp[ln, D_LEAD]
+                                        )
+                                    phi = law.limit_angle(phi, phi_max)
+                                    ks[stage, S_DZ, ln] = law.integrator_rate(
+                                        thn, phi, phi_max, k_int
+                                    )
+                                    ks[stage, S_DSW, ln] = law.neuromuscular_rate(
+                                        phi, yt[S_DSW, ln], dp[ln, D_TN], dp[ln, D_RATEMAX]
+                                    )
+                                    if not math.isfinite(thn + thf + rn + rf):
+                                        status[ln] = STATUS_DELAY  # outside the stored window
+                                        summ[ln, K_DELAY_T] = ts
+                                        stop[ln] = True
+                                        live[ln] = False
+                                        continue
+                            evl = ev[ln]
+                            if aux[A_CONV, ln] == 0.0:
+                                cnt[3, ln] += 1.0
+                                if evl[E_LOOP] < 0.0:
+                                    evl[E_LOOP] = ts
+                            for i in range(4):
+                                if aux[A_W + i, ln] <= 0.0 and evl[E_LIFT + i] < 0.0:
+                                    evl[E_LIFT + i] = ts
+                                if aux[A_SAT + i, ln] != 0.0 and evl[E_SAT + i] < 0.0:
+                                    evl[E_SAT + i] = ts
+                            if evl[E_SIDE] < 0.0 and (
+                                (aux[A_W, ln] <= 0.0 and aux[A_W + 2, ln] <= 0.0)
+                                or (aux[A_W + 1, ln] <= 0.0 and aux[A_W + 3, ln] <= 0.0)
+                            ):
+                                evl[E_SIDE] = ts
+                            if aux[A_BRAKE_SHORT, ln] != 0.0:
+                                cnt[4, ln] += 1.0
+                                if evl[E_BRAKE] < 0.0:
+                                    evl[E_BRAKE] = ts
+                            cnt[0, ln] += 1.0
+                            cnt[1, ln] += aux[A_ITER, ln]
+                            cnt[2, ln] = max(cnt[2, ln], aux[A_ITER, ln])
+                            if stage != 0:
+                                continue
+                            w1[0, ln] = aux[A_DELTA_NEXT, ln]
+                            w1[1, ln] = aux[A_ALT_NEXT, ln]
+                            w1[2, ln] = aux[A_ATR_NEXT, ln]
+                            z = 0.0
+                            for i in range(NSTATE):
+                                z += y[i, ln] * 0.0
+                            for i in range(NAUX):
+                                z += aux[i, ln] * 0.0
+                            if not math.isfinite(z):
+                                status[ln] = STATUS_FAILED
+                                stop[ln] = True
+                                live[ln] = False
+                                continue
+                            for i in range(NSTATE):
+                                yl[i] = y[i, ln]
+                            for i in range(NAUX):
+                                al[i] = aux[i, ln]
+                            sml = summ[ln]
+                            if s == 0 and lp == 0:  # a record sample: monitor, envelope, history
                                 _monitor_point(tp, yl, al, sml, evl, dp[ln], ks[0, S_DSW, ln], p)
-                                max_y[ln] = max(max_y[ln], abs(yl[S_Y]))
-                            stop[ln] = True
-                            live[ln] = False
+                                ay = abs(yl[S_Y])
+                                if ay > max_y[ln]:
+                                    max_y[ln] = ay
+                                while ie[ln] < nenv and tp >= ie[ln] * env_dt - eps_t:
+                                    env[ln, ie[ln]] = max_y[ln]
+                                    ie[ln] += 1
+                                if history:
+                                    _write_row(hist[ln], k, yl, al)
+                                rows[ln] = k + 1
+                            speed = math.sqrt(yl[S_U] * yl[S_U] + yl[S_V] * yl[S_V])
+                            if sml[K_T_STOP] == np.inf and speed <= STOP_SPEED:
+                                sml[K_T_STOP] = tp
+                                if sp_prev[ln] > STOP_SPEED:
+                                    sml[K_T_STOP] = t_prev[ln] + (tp - t_prev[ln]) * (
+                                        (sp_prev[ln] - STOP_SPEED) / (sp_prev[ln] - speed)
+                                    )
+                            sp_prev[ln] = speed
+                            t_prev[ln] = tp
+                            if evl[E_SLOW] < 0.0 and (
+                                abs(yl[S_U]) < u_reg or speed - half_d * abs(yl[S_R]) < u_reg
+                            ):
+                                evl[E_SLOW] = tp
+                            vm = v_min[ln]
+                            if tp >= t_b:  # braking: against the speed the demand alone leaves
+                                v0 = speeds[ln]
+                                u_cmd = max(min(u_t, v0), v0 - a_b * (tp - t_b))
+                                vm = min(f_min * u_cmd, u_cmd - abs(scales[ln]) * vg_peak)
+                            if abs(al[A_BODY_BETA]) > spin_beta or speed < vm:
+                                status[ln] = STATUS_SPIN
+                                evl[E_SPIN] = tp
+                                if s != 0 or lp != 0:  # the state enters the maxima, not the rows
+                                    _monitor_point(
+                                        tp, yl, al, sml, evl, dp[ln], ks[0, S_DSW, ln], p
+                                    )
+                                    max_y[ln] = max(max_y[ln], abs(yl[S_Y]))
+                                stop[ln] = True
+                                live[ln] = False
+                                continue
+                            if last:
+                                stop[ln] = True
+                    for ln in range(nl):  # the RK4 update of the lanes that took this part
+                        if stop[ln] or (part == 0 and not two[ln]):
                             continue
-                        if last:
-                            stop[ln] = True
-                for ln in range(nl):  # the RK4 update of the lanes that took this part
-                    if stop[ln] or (part == 0 and not two[ln]):
-                        continue
-                    h6 = hpa[ln] / 6.0
-                    for i in range(NSTATE):
-                        y[i, ln] = y[i, ln] + h6 * (
-                            ks[0, i, ln] + 2.0 * ks[1, i, ln] + 2.0 * ks[2, i, ln] + ks[3, i, ln]
-                        )
-        anyl = False
+                        h6 = hpa[ln] / 6.0
+                        for i in range(NSTATE):
+                            y[i, ln] = y[i, ln] + h6 * (
+                                ks[0, i, ln]
+                                + 2.0 * ks[1, i, ln]
+                                + 2.0 * ks[2, i, ln]
+                                + ks[3, i, ln]
+                            )
+            anyl = False
+            for ln in range(nl):
+                if live[ln] and status[ln] != STATUS_OK:
+                    live[ln] = False
+                anyl = anyl or live[ln]
+            if not anyl:
+                break
+            k += 1
         for ln in range(nl):
-            if live[ln] and status[ln] != STATUS_OK:
-                live[ln] = False
-            anyl = anyl or live[ln]
-        if not anyl:
-            break
-        k += 1
-    for ln in range(nl):
-        sml = summ[ln]
-        while ie[ln] < nenv:
-            env[ln, ie[ln]] = max_y[ln]
-            ie[ln] += 1
-        if sml[K_MIN_W] == np.inf:
-            sml[K_MIN_W] = 0.0
-        sml[K_N_LOOP_FAIL] = cnt[3, ln]
-        sml[K_N_EVAL] = cnt[0, ln]
-        sml[K_SUM_ITER] = cnt[1, ln]
-        sml[K_MAX_ITER] = cnt[2, ln]
-        sml[K_STATUS] = status[ln]
-        sml[K_N_ROWS] = rows[ln]
-        sml[K_MAX_NSUB] = max_nk[ln]
-        sml[K_N_BRAKE_SHORT] = cnt[4, ln]
-        sml[K_T_DETECT] = t_detect[ln]
-        if sml[K_LANE_MAX_OVER] == -np.inf:
-            sml[K_LANE_MAX_OVER] = 0.0
+            sml = summ[ln]
+            while ie[ln] < nenv:
+                env[ln, ie[ln]] = max_y[ln]
+                ie[ln] += 1
+            if sml[K_MIN_W] == np.inf:
+                sml[K_MIN_W] = 0.0
+            sml[K_N_LOOP_FAIL] = cnt[3, ln]
+            sml[K_N_EVAL] = cnt[0, ln]
+            sml[K_SUM_ITER] = cnt[1, ln]
+            sml[K_MAX_ITER] = cnt[2, ln]
+            sml[K_STATUS] = status[ln]
+            sml[K_N_ROWS] = rows[ln]
+            sml[K_MAX_NSUB] = max_nk[ln]
+            sml[K_N_BRAKE_SHORT] = cnt[4, ln]
+            sml[K_T_DETECT] = t_detect[ln]
+            if sml[K_LANE_MAX_OVER] == -np.inf:
+                sml[K_LANE_MAX_OVER] = 0.0
+
+    return run_block
+
+
+#: the four variants of run_block, (braking, flat tyre) -> dispatcher (compiled on first use)
+_RUN_BLOCKS = {(b, f): _make_run_block(b, f) for b in (False, True) for f in (False, True)}
+#: the open loop's general form (the names the rest of quakedrive and the docs use)
+run_block = _RUN_BLOCKS[(False, False)]
+
+
+def block_kernel(braking: bool, flat_tyre: bool):
+    """The :func:`run_block` variant for a batch: braking or not, a tyre with E = 0 or not."""
+    return _RUN_BLOCKS[(bool(braking), bool(flat_tyre))]
 
 
 def run_batch_lanes(
@@ -1055,9 +1071,8 @@ def run_batch_lanes(
     the numbers do not depend on the thread count or on which thread runs a block.
 
     ``with_braking`` must be True when ``bp`` brakes (``bp[0] < inf``) and is left out
-    otherwise: numba prunes ``with_braking is None`` branches by the argument's type before
-    typing, so the two are separate compilations of :func:`run_block` and a run that does not
-    brake never compiles the braking code (half a minute cold)."""
+    otherwise: the variants of :func:`run_block` (:func:`block_kernel`) are separate
+    compilations, and a run that does not brake never compiles the braking code."""
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
     if dp.shape[0] != scales.size or dp.shape[1] != ND:
@@ -1068,18 +1083,17 @@ def run_batch_lanes(
     # hot loop does no reference counting on an array
     pt = tuple(float(x) for x in p)
     ncase = scales.size
-    # the specialisations of run_block, by keyword so that the one left out stays "omitted"
-    extra = {} if with_braking is None else {"with_braking": True}
-    if p[P_ELAT] == 0.0:  # a tyre without curvature factor: eval_lanes' flat form
-        extra["flat_tyre"] = True
+    # the variant of run_block: braking, and eval_lanes' flat form for a tyre without
+    # curvature factor (E = 0)
+    kern = block_kernel(with_braking is not None, p[P_ELAT] == 0.0)
 
     def block(b: int) -> None:
         c0 = b * LANES
         c1 = min(ncase, c0 + LANES)
         hb = hist[c0:c1] if history else hist
-        run_block(
+        kern(
             gx, gy, gz, dt, nsub, scales[c0:c1], speeds[c0:c1], vg_peak, pt, env_dt,
-            history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp, **extra,
+            history, hb, summ[c0:c1], env[c0:c1], ev[c0:c1], dp[c0:c1], bp,
         )  # fmt: skip
 
     parallel_for((ncase + LANES - 1) // LANES, block)
