@@ -65,9 +65,11 @@ def compiled_kernels():
     from quakedrive.studies.paper import _KERNEL_WARMUP
 
     jobs = []
-    if not is_cached(lanes.run_block):
+    if not is_cached(lanes.block_kernel(False, True)):
         jobs.append(CompileAhead(_KERNEL_WARMUP))
+    if not is_cached(lanes.block_kernel(True, True)):
         jobs.append(CompileAhead(_LANE_BRAKING_WARMUP))
+    if not is_cached(lanes.block_kernel(False, False)):
         jobs.append(CompileAhead(_LANE_CURVED_WARMUP))
     if not is_cached(kernel.run_batch):
         jobs.append(CompileAhead(_SCALAR_WARMUP))

@@ -88,6 +88,33 @@ def test_is_cached_follows_numba_index(tmp_path):
     assert json.loads(_python(probe, env)) == [False, True]
 
 
+def test_is_cached_tells_the_variants_of_a_closure_factory_apart(tmp_path):
+    """Two closures of one factory (as lanes.block_kernel's variants) share numba's index
+    file: compiling one does not make the other count as cached, in this process or the
+    next."""
+    mod = tmp_path / "qd_cache_closures.py"
+    mod.write_text(
+        "from numba import njit\n\n"
+        "def make(flag):\n"
+        "    @njit(cache=True)\n"
+        "    def f(x):\n"
+        "        return x + 1.0 if flag else x - 1.0\n"
+        "    return f\n\n"
+        "a, b = make(True), make(False)\n"
+    )
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": f"{SRC}:{tmp_path}"}
+    probe = """
+        import json
+        import qd_cache_closures as m
+        from quakedrive.numba_cache import is_cached
+        before = [is_cached(m.a), is_cached(m.b)]
+        m.a(1.0)
+        print(json.dumps(before + [is_cached(m.a), is_cached(m.b)]))
+        """
+    assert json.loads(_python(probe, env)) == [False, False, True, False]
+    assert json.loads(_python(probe, env)) == [True, False, True, False]
+
+
 def test_is_cached_cannot_tell_means_true():
     """A plain function (NUMBA_DISABLE_JIT, or numba's internals changed): no extra work."""
     from quakedrive.numba_cache import is_cached
@@ -124,6 +151,24 @@ def test_study_compiles_ahead_only_on_a_cold_cache(monkeypatch):
     monkeypatch.setattr(nc, "is_cached", lambda d: False)
     assert paper.kernel_compiled_ahead() == paper._KERNEL_WARMUP
     assert started == [None, paper._KERNEL_WARMUP]
+
+
+def test_the_child_compiles_the_tyre_form_of_the_studys_vehicle(monkeypatch):
+    """The lane kernel's variant depends on the tyre (E = 0: the flat form): a study of a
+    vehicle with a fitted E != 0 compiles ahead with a vehicle of that form, and asks the
+    cache about that variant."""
+    import quakedrive.numba_cache as nc
+    from quakedrive import lanes
+    from quakedrive.studies import paper
+
+    asked = []
+    monkeypatch.setattr(nc, "CompileAhead", lambda code: code)
+    monkeypatch.setattr(nc, "is_cached", lambda d: asked.append(d) or False)
+    assert paper.kernel_compiled_ahead("compact") == paper._KERNEL_WARMUP
+    code = paper.kernel_compiled_ahead("suv")
+    assert 'vehicle="sedan"' in code and code != paper._KERNEL_WARMUP
+    assert asked == [lanes.block_kernel(False, True), lanes.block_kernel(False, False)]
+    assert paper.kernel_compiled_ahead({"no": "such key"}) is None
 
 
 def test_warmup_code_runs_today_simulate_batch():

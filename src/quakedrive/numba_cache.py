@@ -54,12 +54,20 @@ def is_cached(dispatcher) -> bool:
     True)`` function) for its current source, in any signature.
 
     Reads the cache's index the way numba does before it compiles (a missing index, another
-    numba version or a changed source file count as empty).  When that cannot be told (numba's
-    cache internals changed, ``NUMBA_DISABLE_JIT``), the answer is True: callers only do extra
-    work when they know the cache is cold.
+    numba version or a changed source file count as empty).  The variants of a closure factory
+    (``lanes.block_kernel``) share one index file, in which numba keys every entry by the
+    hashes of the bytecode and of the closure's cell contents (``numba.core.caching``'s
+    ``_index_key``) and by the machine: only entries with this variant's key count.  When that
+    cannot be told (numba's cache internals changed, ``NUMBA_DISABLE_JIT``), the answer is True:
+    callers only do extra work when they know the cache is cold.
     """
     try:
-        return bool(dispatcher._cache._cache_file._load_index())
+        cache = dispatcher._cache
+        index = cache._cache_file._load_index()
+        if dispatcher.py_func.__closure__ is None:
+            return bool(index)
+        want = cache._index_key(None, dispatcher.targetctx.codegen())[1:]
+        return any(tuple(key[1:]) == tuple(want) for key in index)
     except Exception:  # noqa: BLE001 - numba's private cache API: any change means "cannot tell"
         return True
 

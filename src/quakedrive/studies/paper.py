@@ -261,19 +261,22 @@ def input_spectra(recs: list[StudyRecord]) -> pd.DataFrame:
 
 #: What the child of :func:`kernel_compiled_ahead` runs: a tiny batch through the public
 #: entry point (8 cases: the lane kernel whatever is compiled), so that it compiles exactly
-#: what the study's own first batch would.
-_KERNEL_WARMUP = """
+#: what the study's own first batch would; ``{vehicle}`` a vehicle of the study's tyre form
+#: (compact: E = 0, the flat form; sedan: E != 0, the general one, lanes.block_kernel).
+_WARMUP_TEMPLATE = """
 import numpy as np
 from quakedrive.motion import RoadMotion
 from quakedrive.simulation import simulate_batch
 a = np.zeros(64)
 a[8] = 1.0
 m = RoadMotion(0.01, a, a, a)
-simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, vehicle="compact")
+simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, vehicle="{vehicle}")
 """
+#: the child's code for the default study (the compact car)
+_KERNEL_WARMUP = _WARMUP_TEMPLATE.format(vehicle="compact")
 
 
-def kernel_compiled_ahead():
+def kernel_compiled_ahead(vehicle: Any = "compact"):
     """On a cold numba cache, compile the kernel in a child process while the study prepares
     its records (:class:`quakedrive.numba_cache.CompileAhead`); on a warm cache, nothing.
 
@@ -281,13 +284,22 @@ def kernel_compiled_ahead():
     while the scalar kernel is not compiled: :func:`quakedrive.simulation._on_lanes`), so
     the lane kernel is all it compiles.  That compilation is most of a cold run and runs on
     one core; the records, filters and spectra (with their own compilation) take the other.
-    The compiled functions' signatures do not depend on the vehicle or the record, so the
-    child's tiny case compiles what the study calls; anything else is compiled on first use.
+    The compiled variant depends on the vehicle only through its tyre's curvature factor
+    (E = 0: the flat form), not on the record, so the child's tiny case with a vehicle of the
+    same form compiles what the study calls; anything else is compiled on first use.  A
+    ``vehicle`` that does not resolve starts nothing (the study reports it).
     """
     from quakedrive import lanes
     from quakedrive.numba_cache import CompileAhead, is_cached
+    from quakedrive.vehicle import get_vehicle
 
-    return CompileAhead(_KERNEL_WARMUP if not is_cached(lanes.run_block) else None)
+    try:
+        flat = get_vehicle(vehicle).tyre.e_lat == 0.0
+    except Exception:  # noqa: BLE001 - the study's own check reports a bad vehicle
+        return CompileAhead(None)
+    if is_cached(lanes.block_kernel(False, flat)):
+        return CompileAhead(None)
+    return CompileAhead(_KERNEL_WARMUP if flat else _WARMUP_TEMPLATE.format(vehicle="sedan"))
 
 
 def _figure_workers() -> int:
@@ -389,7 +401,7 @@ def run_paper(
     out, sim_options = _check_run(duration_scale, out_dir), dict(sim_options or {})
     t_all, ref = time.perf_counter(), speeds[0]
     workers = _figure_workers()
-    with kernel_compiled_ahead() as ahead:  # first: a cold kernel is the longest task
+    with kernel_compiled_ahead(vehicle) as ahead:  # first: a cold kernel is the longest task
         from quakedrive.plots.paper import INDEX_FIGURES  # matplotlib
         from quakedrive.studies.figures import case_figures, input_figures, write_figures
 
