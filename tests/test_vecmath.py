@@ -111,17 +111,20 @@ def test_sin_cos_special_values():
 
 
 def _packed_fraction(asm: str) -> tuple[int, int]:
-    """(packed, scalar) double-precision arithmetic instructions in an assembly listing."""
-    ops = ("vfmadd", "vfmsub", "vfnmadd", "vmul", "vadd", "vsub", "vdiv")
+    """(packed, scalar) double-precision arithmetic operations in an assembly listing: one per
+    instruction, two for a fused multiply-add (a multiply and an add, as before they fused:
+    the counts measure arithmetic, not instruction encoding)."""
+    ops = ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub", "vmul", "vadd", "vsub", "vdiv")
     packed = scalar = 0
     for line in asm.splitlines():
         w = line.split()
         if not w or not w[0].startswith(ops):
             continue
+        n = 2 if w[0].startswith(("vfmadd", "vfmsub", "vfnmadd", "vfnmsub")) else 1
         if w[0].endswith("pd"):
-            packed += 1
+            packed += n
         elif w[0].endswith("sd"):
-            scalar += 1
+            scalar += n
     return packed, scalar
 
 
@@ -138,3 +141,21 @@ def test_loops_over_them_vectorise():
         asm = next(iter(fn.inspect_asm().values()))
         packed, scalar = _packed_fraction(asm)
         assert packed >= 20, (fn, packed, scalar)  # the vector body (the scalar is its tail)
+
+
+def test_fma_rounds_once_compiled_and_in_python():
+    """vecmath.fma is a * b + c with one rounding: compiled (llvm.fma) and in Python (exact
+    rationals) the same number, and not the twice-rounded a * b + c where the two differ."""
+    from fractions import Fraction
+
+    f = njit(lambda a, b, c: V.fma(a, b, c))
+    a, b = 1.0 + 2.0**-30, 1.0 - 2.0**-30
+    assert a * b - 1.0 == 0.0  # rounded twice: the product rounds to 1
+    assert V.fma(a, b, -1.0) == f(a, b, -1.0) == -(2.0**-60)
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((2000, 3)) * 10.0 ** rng.integers(-8, 8, (2000, 3))
+    for a, b, c in x:
+        exact = float(Fraction(a) * Fraction(b) + Fraction(c))
+        assert V.fma(a, b, c) == exact == f(a, b, c)
+    assert math.isnan(V.fma(math.inf, 0.0, 1.0)) and math.isnan(f(math.inf, 0.0, 1.0))
+    assert V.fma(math.inf, 2.0, 1.0) == f(math.inf, 2.0, 1.0) == math.inf

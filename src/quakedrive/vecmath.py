@@ -1,11 +1,11 @@
 """Branch-free arctangent, sine and cosine that LLVM can vectorise (numba has no SVML here).
 
 ``math.atan``/``math.sin``/``math.cos`` compile to calls into libm, and a loop with a call in
-it is never vectorised.  These replacements use only +, -, *, /, floor and selects
-(``a if c else b`` on floats compiles to a select), so that a ``for lane in range(W)`` loop
-around them becomes packed (ymm/zmm) code.  The algorithms and coefficients are Cephes'
-(S. L. Moshier, *Methods and Programs for Mathematical Functions*, 1989; the Cephes library
-``atan.c``, ``sin.c``), with every branch turned into a select:
+it is never vectorised.  These replacements use only +, -, *, /, fused multiply-adds, floor
+and selects (``a if c else b`` on floats compiles to a select), so that a ``for lane in
+range(W)`` loop around them becomes packed (ymm/zmm) code.  The algorithms and coefficients
+are Cephes' (S. L. Moshier, *Methods and Programs for Mathematical Functions*, 1989; the
+Cephes library ``atan.c``, ``sin.c``), with every branch turned into a select:
 
 - :func:`atan`: the argument's magnitude is reduced to [0, 0.66] by atan x = pi/2 + atan(-1/x)
   (x > tan(3 pi/8)) or pi/4 + atan((x - 1)/(x + 1)) (0.66 < x <= tan(3 pi/8)), then the
@@ -14,6 +14,11 @@ around them becomes packed (ymm/zmm) code.  The algorithms and coefficients are 
   parts of which the first two multiply n exactly for |n| < 2^26), |r| <= pi/4, the two
   degree-6 polynomials of Cephes in r^2 for sin r and cos r, and the quadrant n mod 4
   selects and signs them.
+
+Every polynomial step (Horner's c_k + z p) and the last step of each function (t + t q,
+r + r z p, 1 - z/2 + z^2 p) is one fused multiply-add, :func:`fma` (one rounding instead
+of two: LLVM's ``llvm.fma.f64``, the same number on every machine; since 2026-12-15, ~9 %
+of the lane kernel's time, docs/performance.md); the errors below were measured with it.
 
 The scalar kernel uses the same functions (:func:`atan_scalar`: :func:`atan` with branches,
 bit for bit the same numbers), so the scalar and the lane kernel agree exactly.
@@ -29,8 +34,43 @@ atan arguments give +-pi/2; NaN stays NaN; sin/cos of +-inf are NaN as libm's.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic, overload
+
+
+def fma(a: float, b: float, c: float) -> float:
+    """a * b + c rounded once (IEEE 754 fusedMultiplyAdd).
+
+    In compiled code LLVM's ``llvm.fma.f64`` (one ``vfmadd`` instruction on a CPU with FMA,
+    packed in the lane loops; libm's exact ``fma`` on one without, correct but slow); called
+    from Python, exact rational arithmetic: the same number either way, on every machine.
+    """
+    if math.isfinite(a) and math.isfinite(b) and math.isfinite(c):
+        return float(Fraction(a) * Fraction(b) + Fraction(c))
+    return a * b + c  # inf or nan: no rounding to fuse
+
+
+@intrinsic
+def _llvm_fma(typingctx, a, b, c):
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * 3)
+        fn = builder.module.declare_intrinsic("llvm.fma", [ir.DoubleType()], fnty)
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@overload(fma, jit_options={"cache": True})
+def _fma_overload(a, b, c):
+    if all(isinstance(x, types.Float) for x in (a, b, c)):
+        return lambda a, b, c: _llvm_fma(float(a), float(b), float(c))
+    return None
+
 
 # -- atan (Cephes atan.c) ------------------------------------------------------------------
 _T3P8 = 2.41421356237309504880  # tan(3 pi/8)
@@ -62,9 +102,9 @@ def atan(x: float) -> float:
     y0 = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
     lo = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
     z = t * t
-    num = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
-    den = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
-    r = y0 + (t * (z * num / den) + t + lo)
+    num = fma(fma(fma(fma(_P0, z, _P1), z, _P2), z, _P3), z, _P4)
+    den = fma(fma(fma(fma(z + _Q0, z, _Q1), z, _Q2), z, _Q3), z, _Q4)
+    r = y0 + (fma(t, z * num / den, t) + lo)
     return -r if x < 0.0 else r
 
 
@@ -87,9 +127,9 @@ def atan_scalar(x: float) -> float:
         y0 = 0.0
         lo = 0.0
     z = t * t
-    num = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
-    den = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
-    r = y0 + (t * (z * num / den) + t + lo)
+    num = fma(fma(fma(fma(_P0, z, _P1), z, _P2), z, _P3), z, _P4)
+    den = fma(fma(fma(fma(z + _Q0, z, _Q1), z, _Q2), z, _Q3), z, _Q4)
+    r = y0 + (fma(t, z * num / den, t) + lo)
     return -r if x < 0.0 else r
 
 
@@ -118,8 +158,10 @@ def sin_cos(x: float):
     n = math.floor(x * _TWO_OVER_PI + 0.5)
     r = ((x - n * _DP1) - n * _DP2) - n * _DP3
     z = r * r
-    s = r + r * z * (((((_S0 * z + _S1) * z + _S2) * z + _S3) * z + _S4) * z + _S5)
-    c = 1.0 - 0.5 * z + z * z * (((((_C0 * z + _C1) * z + _C2) * z + _C3) * z + _C4) * z + _C5)
+    ps = fma(fma(fma(fma(fma(_S0, z, _S1), z, _S2), z, _S3), z, _S4), z, _S5)
+    pc = fma(fma(fma(fma(fma(_C0, z, _C1), z, _C2), z, _C3), z, _C4), z, _C5)
+    s = fma(r * z, ps, r)
+    c = fma(z * z, pc, 1.0 - 0.5 * z)
     q = n - 4.0 * math.floor(0.25 * n)  # n mod 4 in {0, 1, 2, 3}
     odd = (q == 1.0) | (q == 3.0)
     sv = c if odd else s
