@@ -159,3 +159,6 @@ def test_fma_rounds_once_compiled_and_in_python():
         assert V.fma(a, b, c) == exact == f(a, b, c)
     assert math.isnan(V.fma(math.inf, 0.0, 1.0)) and math.isnan(f(math.inf, 0.0, 1.0))
     assert V.fma(math.inf, 2.0, 1.0) == f(math.inf, 2.0, 1.0) == math.inf
+    assert V.fma(1e300, -1e300, 1.0) == f(1e300, -1e300, 1.0) == -math.inf  # overflow
+    assert V.fma(1e-300, 1e-300, 0.0) == f(1e-300, 1e-300, 0.0) == 0.0  # underflow
+    assert V.fma(2.0**-600, 2.0**-474, 0.0) == f(2.0**-600, 2.0**-474, 0.0) == 2.0**-1074

@@ -49,7 +49,11 @@ def fma(a: float, b: float, c: float) -> float:
     from Python, exact rational arithmetic: the same number either way, on every machine.
     """
     if math.isfinite(a) and math.isfinite(b) and math.isfinite(c):
-        return float(Fraction(a) * Fraction(b) + Fraction(c))
+        exact = Fraction(a) * Fraction(b) + Fraction(c)
+        try:
+            return float(exact)  # int / int: correctly rounded, subnormals included
+        except OverflowError:  # beyond the largest double: IEEE rounds to +-inf
+            return math.inf if exact > 0 else -math.inf
     return a * b + c  # inf or nan: no rounding to fuse
 
 
