@@ -674,12 +674,10 @@ def run_case(
                             if nw == 0 or tp - t_last >= spacing - tol_r:
                                 sn = nw % nslot
                                 rt[sn] = tp
-                                an, af = law.near_far_angles(
-                                    y[S_Y], y[S_PSI], y[S_U], d_near, t_far
-                                )
-                                bn, bf = law.near_far_rates(
-                                    y[S_Y], ds[S_Y], y[S_R], y[S_U], ds[S_U], d_near, t_far
-                                )
+                                an, bn, af, bf = law.near_far_state(
+                                    y[S_Y], y[S_PSI], y[S_U], ds[S_Y], y[S_R], ds[S_U], d_near,
+                                    t_far,
+                                )  # fmt: skip
                                 rv[sn, 0] = an
                                 rv[sn, 1] = bn
                                 rv[sn, 2] = af
@@ -697,12 +695,10 @@ def run_case(
                             if tau > 0.0:
                                 thn, rn, thf, rf, ic = _delay_read(rt, rv, nw, ic, ts - tau, tol_r)
                             else:
-                                thn, thf = law.near_far_angles(
-                                    yt[S_Y], yt[S_PSI], yt[S_U], d_near, t_far
-                                )
-                                rn, rf = law.near_far_rates(
-                                    yt[S_Y], ds[S_Y], yt[S_R], yt[S_U], ds[S_U], d_near, t_far
-                                )
+                                thn, rn, thf, rf = law.near_far_state(
+                                    yt[S_Y], yt[S_PSI], yt[S_U], ds[S_Y], yt[S_R], ds[S_U],
+                                    d_near, t_far,
+                                )  # fmt: skip
                             if not started:  # latch the law at t0 (D3)
                                 started = True
                                 summ[K_T_START] = tp

@@ -849,12 +849,9 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                     if nw[ln] == 0 or tp - t_last[ln] >= spacing[ln] - tol_r[ln]:
                                         sn = nw[ln] % nslot[ln]
                                         rt[ln, sn] = tp
-                                        an, af = law.near_far_angles(
-                                            y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], d_near, t_far
-                                        )
-                                        bn, bf = law.near_far_rates(
-                                            y[S_Y, ln], dso[S_Y, ln], y[S_R, ln], y[S_U, ln],
-                                            dso[S_U, ln], d_near, t_far,
+                                        an, bn, af, bf = law.near_far_state(
+                                            y[S_Y, ln], y[S_PSI, ln], y[S_U, ln], dso[S_Y, ln],
+                                            y[S_R, ln], dso[S_U, ln], d_near, t_far,
                                         )  # fmt: skip
                                         rv[ln, sn, 0] = an
                                         rv[ln, sn, 1] = bn
@@ -881,12 +878,9 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                         )  # fmt: skip
                                         ic[ln] = icn
                                     else:
-                                        thn, thf = law.near_far_angles(
-                                            yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], d_near, t_far
-                                        )
-                                        rn, rf = law.near_far_rates(
-                                            yt[S_Y, ln], dso[S_Y, ln], yt[S_R, ln], yt[S_U, ln],
-                                            dso[S_U, ln], d_near, t_far,
+                                        thn, rn, thf, rf = law.near_far_state(
+                                            yt[S_Y, ln], yt[S_PSI, ln], yt[S_U, ln], dso[S_Y, ln],
+                                            yt[S_R, ln], dso[S_U, ln], d_near, t_far,
                                         )  # fmt: skip
                                     if not started[ln]:  # latch the law at t0 (D3)
                                         started[ln] = True
@@ -1055,6 +1049,13 @@ def block_kernel(braking: bool, flat_tyre: bool):
     return _RUN_BLOCKS[(bool(braking), bool(flat_tyre))]
 
 
+def flat_tyre(e_lat: float) -> bool:
+    """Whether a tyre of lateral curvature factor ``e_lat`` [-] runs :func:`eval_lanes`' flat
+    form (E = 0): the one place this rule lives (:func:`run_batch_lanes`, the paper's
+    compile-ahead)."""
+    return e_lat == 0.0
+
+
 def run_batch_lanes(
     gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp,
     bp, with_braking=None,
@@ -1085,7 +1086,7 @@ def run_batch_lanes(
     ncase = scales.size
     # the variant of run_block: braking, and eval_lanes' flat form for a tyre without
     # curvature factor (E = 0)
-    kern = block_kernel(with_braking is not None, p[P_ELAT] == 0.0)
+    kern = block_kernel(with_braking is not None, flat_tyre(p[P_ELAT]))
 
     def block(b: int) -> None:
         c0 = b * LANES

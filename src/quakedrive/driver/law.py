@@ -87,6 +87,16 @@ def near_far_rates(y, y_dot, r, u, u_dot, near_distance_m, far_time_s):
     )
 
 
+@njit(cache=True, forceinline=True)
+def near_far_state(y, psi, u, y_dot, r, u_dot, near_distance_m, far_time_s):
+    """(theta_near, dtheta_near/dt, theta_far, dtheta_far/dt) [rad, rad/s] of a state:
+    :func:`near_far_angles` and :func:`near_far_rates` together, in the order of a delay
+    sample (``kernel._delay_read`` returns the same four)."""
+    thn, thf = near_far_angles(y, psi, u, near_distance_m, far_time_s)
+    rn, rf = near_far_rates(y, y_dot, r, u, u_dot, near_distance_m, far_time_s)
+    return thn, rn, thf, rf
+
+
 # -- the delay: ring buffer --------------------------------------------------------------
 def ring_slots(delay_s: float, h: float) -> int:
     """Slots the ring buffer needs for a delay ``delay_s`` at step ``h`` [s]: ceil(tau/h) + 2.

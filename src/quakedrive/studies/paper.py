@@ -294,7 +294,7 @@ def kernel_compiled_ahead(vehicle: Any = "compact"):
     from quakedrive.vehicle import get_vehicle
 
     try:
-        flat = get_vehicle(vehicle).tyre.e_lat == 0.0
+        flat = lanes.flat_tyre(get_vehicle(vehicle).tyre.e_lat)
     except Exception:  # noqa: BLE001 - the study's own check reports a bad vehicle
         return CompileAhead(None)
     if is_cached(lanes.block_kernel(False, flat)):
