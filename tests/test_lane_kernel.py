@@ -210,8 +210,6 @@ def _run_kernels(motion, scales, speeds_kmh, dp, bp=None, history=False):
         args = (gx, gy, gz, dt, 4, sc, sp, vg, p, env_dt, history, hist, summ, env, ev, dp)
         if not lanes:
             K.run_batch(*args, bp)
-        elif bp[0] < np.inf:
-            run_batch_lanes(*args, bp, True)
         else:
             run_batch_lanes(*args, bp)
         out.append((summ, env, ev, hist) if history else (summ, env, ev))

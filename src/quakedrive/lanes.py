@@ -1058,7 +1058,7 @@ def flat_tyre(e_lat: float) -> bool:
 
 def run_batch_lanes(
     gx, gy, gz, dt, nsub, scales, speeds, vg_peak, p, env_dt, history, hist, summ, env, ev, dp,
-    bp, with_braking=None,
+    bp,
 ):  # fmt: skip
     """:func:`quakedrive.kernel.run_batch` on the lane kernel (the same arguments): blocks of
     LANES cases (the last block padded: masked lanes, no output), shared out among
@@ -1071,22 +1071,21 @@ def run_batch_lanes(
     Python call per block costs nothing measurable.  Each block writes only its own rows, so
     the numbers do not depend on the thread count or on which thread runs a block.
 
-    ``with_braking`` must be True when ``bp`` brakes (``bp[0] < inf``) and is left out
-    otherwise: the variants of :func:`run_block` (:func:`block_kernel`) are separate
-    compilations, and a run that does not brake never compiles the braking code."""
+    The variant of :func:`run_block` (:func:`block_kernel`) follows from the batch: braking
+    when ``bp`` brakes (``bp[0] < inf``), the flat tyre when E = 0 (:func:`flat_tyre`); the
+    variants are separate compilations, so a run that does not brake never compiles the
+    braking code."""
     if p.size != NPARAM:
         raise ValueError("p must have NPARAM entries (model.pack_parameters)")
     if dp.shape[0] != scales.size or dp.shape[1] != ND:
         raise ValueError("dp must be (ncase, ND) (driver.pack.pack_drivers)")
-    if bp[0] < np.inf and with_braking is None:
-        raise ValueError("bp brakes: call run_batch_lanes with with_braking=True")
     # the parameters as a tuple of scalars: passed by value into the model functions, so the
     # hot loop does no reference counting on an array
     pt = tuple(float(x) for x in p)
     ncase = scales.size
     # the variant of run_block: braking, and eval_lanes' flat form for a tyre without
     # curvature factor (E = 0)
-    kern = block_kernel(with_braking is not None, flat_tyre(p[P_ELAT]))
+    kern = block_kernel(bp[0] < np.inf, flat_tyre(p[P_ELAT]))
 
     def block(b: int) -> None:
         c0 = b * LANES

@@ -186,10 +186,7 @@ def _run(
         if lanes:  # cases in SIMD lanes (quakedrive.lanes): open loop, driver, braking
             args = (gx, gy, gz, dt, nsub, scales[i0:i1], speeds[i0:i1], vg_peak, p, env_dt,
                     history, h, summ[i0:i1], env[i0:i1], ev[i0:i1], dp[i0:i1], bp)  # fmt: skip
-            if bp[0] < np.inf:  # braking: its own compilation (lanes.run_batch_lanes)
-                run_batch_lanes(*args, True)
-            else:
-                run_batch_lanes(*args)
+            run_batch_lanes(*args)  # braking or not: its own variant (lanes.block_kernel)
             if progress is not None:
                 progress(i1, ncase, "simulating")
             continue
