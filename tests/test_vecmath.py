@@ -143,6 +143,25 @@ def test_loops_over_them_vectorise():
         assert packed >= 20, (fn, packed, scalar)  # the vector body (the scalar is its tail)
 
 
+def test_no_double_to_integer_conversion_in_them():
+    """No conversion between doubles and integers in the compiled functions (on every
+    machine, with or without AVX-512): a vector of doubles to int64 and back is one
+    instruction only with AVX-512DQ; with AVX2 alone LLVM scalarises it, and the flat form
+    of the lane kernel's iteration loop was left scalar for it (the packed-code test of
+    test_lane_kernel failed on an AVX2 machine while sin_cos reduced with math.floor)."""
+    x = np.linspace(-3.0, 3.0, 64)
+    out = np.empty_like(x)
+    fa = njit(error_model="numpy")(_atan_all.py_func)
+    fs = njit(error_model="numpy")(_sincos_all.py_func)
+    fa(x, out)
+    fs(x, out, out.copy())
+    for fn in (fa, fs):
+        ir = next(iter(fn.inspect_llvm().values()))
+        body = [ln for ln in ir.splitlines() if " double " in ln or "<" in ln]
+        bad = [ln for ln in body if "fptosi" in ln or "sitofp" in ln or "fptoui" in ln]
+        assert not bad, bad[:3]
+
+
 def test_fma_rounds_once_compiled_and_in_python():
     """vecmath.fma is a * b + c with one rounding: compiled (llvm.fma) and in Python (exact
     rationals) the same number, and not the twice-rounded a * b + c where the two differ."""

@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 
+import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic, overload
@@ -159,14 +160,18 @@ _C5 = 4.16666666666665929218e-2
 @njit(cache=True, error_model="numpy", forceinline=True)
 def sin_cos(x: float):
     """(sin x, cos x), branch-free (module docstring; <= 2 ulp, <= 3e-16 absolute)."""
-    n = math.floor(x * _TWO_OVER_PI + 0.5)
+    # np.floor, not math.floor: numba's math.floor returns an int64, and a vector of doubles
+    # to int64 and back has an instruction only with AVX-512DQ; with AVX2 alone LLVM
+    # scalarised the conversions and judged the lane kernel's iteration loop (flat form) not
+    # worth vectorising (docs/performance.md).  The same numbers: floor is exact either way.
+    n = np.floor(x * _TWO_OVER_PI + 0.5)
     r = ((x - n * _DP1) - n * _DP2) - n * _DP3
     z = r * r
     ps = fma(fma(fma(fma(fma(_S0, z, _S1), z, _S2), z, _S3), z, _S4), z, _S5)
     pc = fma(fma(fma(fma(fma(_C0, z, _C1), z, _C2), z, _C3), z, _C4), z, _C5)
     s = fma(r * z, ps, r)
     c = fma(z * z, pc, 1.0 - 0.5 * z)
-    q = n - 4.0 * math.floor(0.25 * n)  # n mod 4 in {0, 1, 2, 3}
+    q = n - 4.0 * np.floor(0.25 * n)  # n mod 4 in {0, 1, 2, 3}
     odd = (q == 1.0) | (q == 3.0)
     sv = c if odd else s
     cv = s if odd else c
