@@ -186,3 +186,49 @@ def test_analyse_drops_failed_runs():
     df.loc[0, "status"] = "failed"
     res = analyse(df, CRIT, ["pga>=80"])
     assert res.n_failed_runs == 1 and res.n_cases == 11 and res.n_events == 6
+
+
+def test_a_level_split_by_float_noise_is_one_level():
+    """Two records scaled to 900 cm/s2 that measure 900.0 and 899.9999999999999 (an ulp of
+    the scaling's float noise, which differs between machines) are one level: the rule
+    pga>=900 closes both, the ROC curve has one point for them, and their tie counts half
+    in the AUC (Mann-Whitney with ties), as for exactly equal values."""
+    rows = []
+    for name, pga, fail in (
+        ("A", 900.0, True),
+        ("B", 899.9999999999999, False),
+        ("C", 500.0, False),
+    ):
+        rows.append(
+            {"record": name, "station": "S", "scale": 1.0, "speed_kmh": 100, "status": "ok",
+             "pga_transverse_cm_s2": pga, "jma_intensity": 5.0, "si_cm_s": pga / 5,
+             "max_lateral_velocity_m_s": 0.6 if fail else 0.1}
+        )  # fmt: skip
+    df = pd.DataFrame(rows)
+    out = evaluate_rule(parse_rule("pga>=900"), df, failed_of(df))
+    assert out.events["n_closed"] == 2 and out.events["needless_closures"] == 1
+    res = analyse(df, CRIT, ["pga>=900"])
+    assert res.roc["pga"].thresholds.tolist() == [np.inf, 900.0, 500.0]
+    # pairs (failure, safe): (A, B) tied -> 1/2, (A, C) higher -> 1: AUC 3/4
+    assert res.roc["pga"].auc == pytest.approx(0.75)
+    assert res.targets["pga"].threshold == 900.0
+
+
+def test_index_values_are_rounded_to_twelve_significant_digits():
+    """fragility.significant: nice levels come back exactly; every value moves by at most
+    half a unit of the 12th digit (5e-12 relative); 0, negative values and inf are handled."""
+    from quakedrive.fragility import significant
+
+    nice = np.array([80.0, 100.0, 250.0, 900.0, 4.5, 0.1, 2.5e-5, 1e300, -3.2, 0.0, np.inf])
+    assert significant(nice).tolist() == nice.tolist()
+    noisy = np.array([899.9999999999999, 900.0000000000001, 499.99999999999994, 4.500000000000001])
+    assert significant(noisy).tolist() == [900.0, 900.0, 500.0, 4.5]
+    x = np.random.default_rng(0).lognormal(3.0, 3.0, 100_000)
+    r = significant(x)
+    assert np.max(np.abs(r - x) / x) <= 5.0000001e-12
+    assert np.all(
+        [
+            float(f"{a:.12g}") == pytest.approx(b, rel=1e-15)
+            for a, b in zip(x[:500], r[:500], strict=True)
+        ]
+    )

@@ -137,8 +137,20 @@ def _outputs(tmp: Path, capsys) -> dict:
     return {"paper": _paper(tmp), "sweep": sweep, "fragility": fragility, "closure": closure}
 
 
+#: float tolerance: relative, and absolute for values near zero.  The golden file was written
+#: on an Intel machine with AVX-512 (2026-12); on an AMD EPYC (Zen 3, AVX2 only) the same code
+#: gives displacement-type numbers (PGD, lateral drift, yaw angle: double integrals, which
+#: grow an ulp of the input) up to 3.9e-10 relative (2.5e-15 rad) apart, and everything else
+#: within 5e-12: numpy and OpenBLAS choose their kernels by CPU (sums, sin, LAPACK), which
+#: changes last bits (here, NPY_DISABLE_CPU_FEATURES=X86_V3 or OPENBLAS_CORETYPE=Prescott
+#: alone move some of them).  1e-9 is the bound the kernel work keeps (issue 14).
+REL_TOL = 1e-9
+ABS_TOL = 1e-12
+
+
 def _same(got, want, where: str = "") -> None:
-    """Equal structure and values; floats equal to 1e-12 relative (the same arithmetic)."""
+    """Equal structure and values; floats equal to :data:`REL_TOL` relative or
+    :data:`ABS_TOL` absolute (the same arithmetic up to the machine's kernels)."""
     if isinstance(want, dict):
         assert isinstance(got, dict), where
         assert sorted(got) == sorted(want), f"{where}: keys {sorted(got)} != {sorted(want)}"
@@ -150,7 +162,9 @@ def _same(got, want, where: str = "") -> None:
             _same(g, w, f"{where}[{i}]")
     elif isinstance(want, float) and not isinstance(want, bool):
         assert isinstance(got, (int, float)), f"{where}: {got!r} != {want!r}"
-        assert math.isclose(got, want, rel_tol=1e-12, abs_tol=1e-300), f"{where}: {got} != {want}"
+        assert math.isclose(got, want, rel_tol=REL_TOL, abs_tol=ABS_TOL), (
+            f"{where}: {got} != {want}"
+        )
     else:
         assert got == want, f"{where}: {got!r} != {want!r}"
 

@@ -55,9 +55,33 @@ def parse_indices(text: str | Sequence[str]) -> list[str]:
     return names
 
 
+#: significant digits an index value is decided at (:func:`index_values`)
+INDEX_DIGITS = 12
+
+
+def significant(x: np.ndarray, digits: int = INDEX_DIGITS) -> np.ndarray:
+    """``x`` rounded to ``digits`` significant decimal digits (0, inf and NaN kept).
+
+    The scaling of a record to a level leaves float noise of an ulp in the measured index (a
+    record scaled to 900 cm/s2 measures 900.0 on one machine, 899.9999999999999 on another:
+    numpy's and LAPACK's kernels differ by CPU).  Rounded, the cases of one level tie again,
+    so that a rule ``pga>=900`` closes all of them, an ROC curve has one point per level and
+    a threshold search does not step between twins.  12 digits keep five decimal orders
+    above that noise and are far below any measured index's precision.
+    """
+    x = np.asarray(x, dtype=float)
+    out = x.copy()
+    ok = np.isfinite(x) & (np.abs(x) > 1e-290)  # (10**e of smaller ones is not normal)
+    p = 10.0 ** np.floor(np.log10(np.abs(x[ok])))  # the decade: x / p in [1, 10)
+    k = 10.0 ** (digits - 1)
+    out[ok] = np.round(x[ok] / p * k) / k * p
+    return out
+
+
 def index_values(df: pd.DataFrame, index: str, source=None) -> np.ndarray:
     """The values of ``index`` per case (cm/s2, cm/s or JMA intensity), checked finite and,
-    for the lognormal indices, > 0."""
+    for the lognormal indices, > 0; rounded to :data:`INDEX_DIGITS` significant digits
+    (:func:`significant`: float noise must not split a tie of one level)."""
     col, model = INDICES[index].column, INDICES[index].model
     check_columns(df, [col], source)
     try:
@@ -69,7 +93,7 @@ def index_values(df: pd.DataFrame, index: str, source=None) -> np.ndarray:
         row = int(np.flatnonzero(bad)[0])
         need = "finite" if model == "normal" else "finite and > 0"
         raise InputError(source, f"row {row}: value {x[row]!r} (must be {need})", key=col)
-    return x
+    return significant(x)
 
 
 def _regressor(x: np.ndarray, model: str) -> np.ndarray:
