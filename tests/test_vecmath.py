@@ -128,16 +128,21 @@ def _packed_fraction(asm: str) -> tuple[int, int]:
     return packed, scalar
 
 
-def test_loops_over_them_vectorise():
-    """The point of the module: a loop over atan and sin_cos compiles to packed code (not
-    cached: numba inspects only what it compiled in this process)."""
+def _fresh_loops():
+    """The loops over atan and sin_cos compiled here, not cached (numba inspects only what it
+    compiled in this process)."""
     x = np.linspace(-3.0, 3.0, 64)
     out = np.empty_like(x)
     fa = njit(error_model="numpy")(_atan_all.py_func)
     fs = njit(error_model="numpy")(_sincos_all.py_func)
     fa(x, out)
     fs(x, out, out.copy())
-    for fn in (fa, fs):
+    return fa, fs
+
+
+def test_loops_over_them_vectorise():
+    """The point of the module: a loop over atan and sin_cos compiles to packed code."""
+    for fn in _fresh_loops():
         asm = next(iter(fn.inspect_asm().values()))
         packed, scalar = _packed_fraction(asm)
         assert packed >= 20, (fn, packed, scalar)  # the vector body (the scalar is its tail)
@@ -149,13 +154,7 @@ def test_no_double_to_integer_conversion_in_them():
     instruction only with AVX-512DQ; with AVX2 alone LLVM scalarises it, and the flat form
     of the lane kernel's iteration loop was left scalar for it (the packed-code test of
     test_lane_kernel failed on an AVX2 machine while sin_cos reduced with math.floor)."""
-    x = np.linspace(-3.0, 3.0, 64)
-    out = np.empty_like(x)
-    fa = njit(error_model="numpy")(_atan_all.py_func)
-    fs = njit(error_model="numpy")(_sincos_all.py_func)
-    fa(x, out)
-    fs(x, out, out.copy())
-    for fn in (fa, fs):
+    for fn in _fresh_loops():
         ir = next(iter(fn.inspect_llvm().values()))
         body = [ln for ln in ir.splitlines() if " double " in ln or "<" in ln]
         bad = [ln for ln in body if "fptosi" in ln or "sitofp" in ln or "fptoui" in ln]
