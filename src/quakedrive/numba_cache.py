@@ -13,11 +13,30 @@ import os
 from pathlib import Path
 
 
+def _cache_dirs(module: Path) -> list[Path]:
+    """The folders numba may keep ``module``'s cache in, as numba's own locators find them:
+    ``NUMBA_CACHE_DIR``'s subfolder for the module's folder (``<folder name>_<sha1 of its
+    path>``) when that is set, the in-tree ``__pycache__``, the user-wide cache."""
+    try:
+        from numba.core import caching, config
+
+        kinds = [caching.InTreeCacheLocator, caching.UserWideCacheLocator]
+        if config.CACHE_DIR:
+            kinds.insert(0, caching.UserProvidedCacheLocator)
+        # a locator reads only the first line number of the function it is given
+        return [Path(k(_cache_dirs, str(module)).get_cache_path()) for k in kinds]
+    except (ImportError, AttributeError, TypeError):  # another numba: the in-tree folder
+        return [module.parent / "__pycache__"]
+
+
 def drop_stale_cache(module_file: str, depends_on: tuple[str, ...]) -> None:
     """Delete this module's numba cache if a module it inlines is newer than the cache.
 
     numba keys a cached function on its own file only; the kernel inlines the functions of
-    ``model`` and ``tyre``, so an edit there would otherwise run stale compiled code.
+    ``model`` and ``tyre``, so an edit there would otherwise run stale compiled code.  Every
+    folder numba may cache in is looked at (:func:`_cache_dirs`): with ``NUMBA_CACHE_DIR``
+    set, numba writes to a subfolder of it, which a look at that folder itself missed (until
+    2026-12-22: an edit of ``vecmath`` then ran the old kernel from such a cache).
 
     Safe when several processes import quakedrive at once (Dask workers): numba writes every
     cache file to a temporary name and renames it into place (atomic), and treats an index or
@@ -27,26 +46,23 @@ def drop_stale_cache(module_file: str, depends_on: tuple[str, ...]) -> None:
     cache to numba.
     """
     here = Path(module_file).resolve()
-    cache_dir = (
-        Path(os.environ.get("NUMBA_CACHE_DIR", ""))
-        if os.environ.get("NUMBA_CACHE_DIR")
-        else here.parent / "__pycache__"
-    )
     try:
-        stamps = []
-        for f in cache_dir.glob(f"{here.stem}.*.nbi"):
-            try:
-                stamps.append(f.stat().st_mtime)
-            except FileNotFoundError:  # removed by another process meanwhile
-                pass
-        if not stamps:
-            return
         newest_dep = max((here.parent / d).stat().st_mtime for d in depends_on)
-        if newest_dep > min(stamps):
-            for f in cache_dir.glob(f"{here.stem}.*.nb[ic]"):
-                f.unlink(missing_ok=True)
-    except OSError:  # read-only or missing: numba then recompiles or uses its own cache
-        pass
+    except OSError:
+        return
+    for cache_dir in _cache_dirs(here):
+        try:
+            stamps = []
+            for f in cache_dir.glob(f"{here.stem}.*.nbi"):
+                try:
+                    stamps.append(f.stat().st_mtime)
+                except FileNotFoundError:  # removed by another process meanwhile
+                    pass
+            if stamps and newest_dep > min(stamps):
+                for f in cache_dir.glob(f"{here.stem}.*.nb[ic]"):
+                    f.unlink(missing_ok=True)
+        except OSError:  # read-only or missing: numba then recompiles or uses its own cache
+            pass
 
 
 def is_cached(dispatcher) -> bool:
