@@ -156,8 +156,7 @@ def test_no_double_to_integer_conversion_in_them():
     test_lane_kernel failed on an AVX2 machine while sin_cos reduced with math.floor)."""
     for fn in _fresh_loops():
         ir = next(iter(fn.inspect_llvm().values()))
-        body = [ln for ln in ir.splitlines() if " double " in ln or "<" in ln]
-        bad = [ln for ln in body if "fptosi" in ln or "sitofp" in ln or "fptoui" in ln]
+        bad = [ln for ln in ir.splitlines() if any(c in ln for c in ("fptosi", "sitofp", "fptoui"))]
         assert not bad, bad[:3]
 
 
