@@ -180,6 +180,67 @@ def test_the_flat_tyre_form_gives_the_general_forms_numbers():
             assert np.isfinite(general).all()
 
 
+def test_a_partial_evaluation_writes_the_full_ones_rows_and_no_other():
+    """eval_lanes(full=False) (RK4 stages 1-3) writes, bit for bit, what the full evaluation
+    writes in every row but the aux outputs only the monitors read, and leaves those as they
+    were (forces, peaks, slip angles, roll, pitch, ...); the rows it keeps are the ones the
+    stage bookkeeping and the next evaluation read (loads, saturation, iterations,
+    convergence, warm start, braking flags).  Random states, open loop and braking, the
+    general and the flat tyre form."""
+    import quakedrive.lanes as LN
+    from quakedrive.model import (
+        A_ADEM,
+        A_ALT_NEXT,
+        A_ATR_NEXT,
+        A_BRAKE_SHORT,
+        A_CONV,
+        A_DELTA_NEXT,
+        A_ITER,
+        A_SAT,
+        A_W,
+        NAUX,
+        S_R,
+        S_U,
+        S_V,
+        pack_parameters,
+    )
+    from quakedrive.vehicle import get_vehicle
+
+    kept = {A_W, A_W + 1, A_W + 2, A_W + 3, A_SAT, A_SAT + 1, A_SAT + 2, A_SAT + 3, A_ITER}
+    kept |= {A_CONV, A_DELTA_NEXT, A_ALT_NEXT, A_ATR_NEXT, A_BRAKE_SHORT, A_ADEM}
+    rng = np.random.default_rng(11)
+    row = lambda r: slice(r * LN.LANES, (r + 1) * LN.LANES)  # noqa: E731
+    for name in ("compact", "sedan"):
+        p = tuple(pack_parameters(get_vehicle(name)))
+        flat = LN.flat_tyre(p[LN.P_ELAT])
+        for braking in (False, True):
+            wk = np.full(LN.NW * LN.LANES, -7.25)  # a marker in every row
+            wk[row(LN.R_YT + S_U)] = rng.uniform(2.0, 40.0, LN.LANES)
+            wk[row(LN.R_YT + S_V)] = rng.uniform(-3.0, 3.0, LN.LANES)
+            wk[row(LN.R_YT + S_R)] = rng.uniform(-0.8, 0.8, LN.LANES)
+            for r in range(LN.NSTATE):
+                if r not in (S_U, S_V, S_R):
+                    wk[row(LN.R_YT + r)] = rng.uniform(-0.01, 0.01, LN.LANES)
+            for r in range(LN.R_AUX, LN.R_AUX + NAUX):
+                wk[row(r)] = 0.0
+            for j in range(3):
+                wk[row(LN.R_G + j)] = rng.uniform(-8.0, 8.0, LN.LANES)
+            wk[row(LN.R_DD)] = rng.uniform(-0.05, 0.05, LN.LANES)
+            wk[row(LN.R_AD)] = rng.uniform(0.0, 6.0, LN.LANES) if braking else 0.0
+            wk[row(LN.R_ACT)] = 1.0
+            wk[row(LN.R_AUX + A_ITER)] = -7.25  # (marked: a kept row must be written)
+            full, part = wk.copy(), wk.copy()
+            LN.eval_lanes(full, p, braking, flat, True)
+            LN.eval_lanes(part, p, braking, flat, False)
+            for r in range(LN.NW):
+                a = r - LN.R_AUX
+                if 0 <= a < NAUX and a not in kept:
+                    assert np.array_equal(part[row(r)], wk[row(r)]), (name, braking, a)
+                else:
+                    assert np.array_equal(part[row(r)], full[row(r)]), (name, braking, r)
+            assert not np.array_equal(full[row(LN.R_AUX + A_ITER)], wk[row(LN.R_AUX + A_ITER)])
+
+
 # -- the driver in lanes ----------------------------------------------------------------------
 def _run_kernels(motion, scales, speeds_kmh, dp, bp=None, history=False):
     """Both kernels on the same packed cases (``dp`` rows, braking ``bp``, default none):

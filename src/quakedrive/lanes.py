@@ -15,7 +15,9 @@ Per-lane step control: every lane keeps its own sub-step count for a record inte
 count are masked, so every lane integrates exactly the scalar kernel's steps and its result
 does not depend on which cases share its block.  Monitors, events and stops run per lane in
 scalar code after each evaluation, with the scalar kernel's functions (``_monitor_point``
-at the record samples and a spin-out).  Lanes that have stopped (spin-out, failure) and the
+at the record samples and a spin-out); the evaluation counts and the non-finite test are
+packed passes over the lanes, and the events' lane loop runs only when some lane has one
+(:func:`_count_evaluations`).  Lanes that have stopped (spin-out, failure) and the
 padding of a last block are masked and write nothing.
 
 Scope: the open loop, the steering driver and braking (dynamic or quasi-static roll, any
@@ -259,7 +261,7 @@ def _store_outputs(wk, ln, out) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def eval_lanes(wk, p, braking=False, flat=False) -> None:
+def eval_lanes(wk, p, braking=False, flat=False, full=True) -> None:
     """The derivatives of every lane: :func:`quakedrive.model.evaluate` (open loop) in SoA.
 
     ``wk`` is the block's work array (rows of LANES, offsets ``R_*``): in it the stage states
@@ -275,7 +277,12 @@ def eval_lanes(wk, p, braking=False, flat=False) -> None:
     ``flat`` (True only for a tyre whose curvature factor E is 0) is the same kind of
     specialisation: the tyres take E as the constant 0 (``curved`` of
     :func:`quakedrive.model.tyre_eval_full`), the same numbers without the arctangent that
-    the selects would compute and discard.
+    the selects would compute and discard.  ``full`` = False (the RK4 stages 1-3 of
+    :func:`run_block`) stores only the aux rows that the stage's bookkeeping and the next
+    evaluation read (the loads, saturation flags, iteration count and convergence, the warm
+    start, the braking flags); the others (forces, peaks, slip angles, roll, pitch, ...) are
+    read only by the monitors after a stage 0, whose evaluation (``full``) writes them again
+    first, so leaving them changes no number (measured: 11 % of the 256-case batch's time).
     """
     # a plain bool (not a literal) into loop_iteration: one compilation of it for both forms,
     # and LLVM folds the constant when it inlines it (as with ``first`` below)
@@ -455,17 +462,13 @@ def eval_lanes(wk, p, braking=False, flat=False) -> None:
         r = wk[(R_YT + S_R) * LANES + ln]
         phi = wk[(R_YT + S_PHI) * LANES + ln]
         phid = wk[(R_YT + S_PHID) * LANES + ln]
-        h = wk[(R_C + 8) * LANES + ln]
         alt = wk[(R_Q + 14) * LANES + ln]
         atr = wk[(R_Q + 15) * LANES + ln]
+        phidd = 0.0  # quasi-static roll: phi of Eq. (3) is an output (the loop below)
         if roll:
-            phi_out = phi
             phidd = roll_acceleration(
                 phi, phid, atr, m2, wk[(R_C + 16) * LANES + ln], p[P_KPHI], p[P_CPHI], p[P_IX]
             )
-        else:
-            phi_out = roll_angle(atr, m2, h, p[P_KPHI])  # (3)
-            phidd = 0.0
         z1dd, z2dd = vertical_accelerations(
             wk[(R_YT + S_Z1) * LANES + ln],
             wk[(R_YT + S_Z1D) * LANES + ln],
@@ -510,35 +513,98 @@ def eval_lanes(wk, p, braking=False, flat=False) -> None:
         wk[(R_DS + 11) * LANES + ln] = phidd
         wk[(R_DS + 12) * LANES + ln] = 0.0
         wk[(R_DS + 13) * LANES + ln] = 0.0
+        for i in range(4):
+            _store_if(wk, (R_AUX + A_W + i) * LANES + ln, wk[(R_Q + 16 + i) * LANES + ln], a)
+            _store_if(wk, (R_AUX + A_SAT + i) * LANES + ln, wk[(R_Q + 32 + i) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ITER) * LANES + ln, wk[(R_C + 17) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_CONV) * LANES + ln, wk[(R_C + 18) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_DELTA_NEXT) * LANES + ln, wk[(R_Q + 0) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ALT_NEXT) * LANES + ln, wk[(R_Q + 1) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ATR_NEXT) * LANES + ln, wk[(R_Q + 2) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_BRAKE_SHORT) * LANES + ln, wk[(R_Q + 40) * LANES + ln], a)
+        _store_if(wk, (R_AUX + A_ADEM) * LANES + ln, 0.0, a)
+    if not full:
+        return
+    for ln in range(LANES):  # the outputs only the monitors read (at a sub-step's start)
+        a = wk[(R_ACT) * LANES + ln] != 0.0
+        h = wk[(R_C + 8) * LANES + ln]
+        alt = wk[(R_Q + 14) * LANES + ln]
+        atr = wk[(R_Q + 15) * LANES + ln]
+        if roll:
+            phi_out = wk[(R_YT + S_PHI) * LANES + ln]
+        else:
+            phi_out = roll_angle(atr, m2, h, p[P_KPHI])  # (3)
         du = wk[(R_Q + 13) * LANES + ln]
         _store_if(wk, (R_AUX + A_DELTA) * LANES + ln, du, a)
         _store_if(wk, (R_AUX + A_ALT) * LANES + ln, alt, a)
         _store_if(wk, (R_AUX + A_ATR) * LANES + ln, atr, a)
         for i in range(4):
-            _store_if(wk, (R_AUX + A_W + i) * LANES + ln, wk[(R_Q + 16 + i) * LANES + ln], a)
             _store_if(wk, (R_AUX + A_FY + i) * LANES + ln, wk[(R_Q + 20 + i) * LANES + ln], a)
             _store_if(wk, (R_AUX + A_FX + i) * LANES + ln, wk[(R_Q + 24 + i) * LANES + ln], a)
             _store_if(wk, (R_AUX + A_DPK + i) * LANES + ln, wk[(R_Q + 28 + i) * LANES + ln], a)
-            _store_if(wk, (R_AUX + A_SAT + i) * LANES + ln, wk[(R_Q + 32 + i) * LANES + ln], a)
             _store_if(wk, (R_AUX + A_FP + i) * LANES + ln, wk[(R_Q + 36 + i) * LANES + ln], a)
             _store_if(wk, (R_AUX + A_SLIP + i) * LANES + ln, p[P_SLIP], a)
         _store_if(wk, (R_AUX + A_BETA) * LANES + ln, wk[(R_C + 0) * LANES + ln] - du, a)
         _store_if(wk, (R_AUX + A_BETA + 1) * LANES + ln, wk[(R_C + 1) * LANES + ln] - du, a)
         _store_if(wk, (R_AUX + A_BETA + 2) * LANES + ln, wk[(R_C + 2) * LANES + ln], a)
         _store_if(wk, (R_AUX + A_BETA + 3) * LANES + ln, wk[(R_C + 3) * LANES + ln], a)
-        _store_if(wk, (R_AUX + A_ITER) * LANES + ln, wk[(R_C + 17) * LANES + ln], a)
-        _store_if(wk, (R_AUX + A_CONV) * LANES + ln, wk[(R_C + 18) * LANES + ln], a)
         _store_if(wk, (R_AUX + A_H) * LANES + ln, h, a)
         _store_if(wk, (R_AUX + A_PHI) * LANES + ln, phi_out, a)
         th = pitch_angle(alt, m2, h, p[P_K2], p[P_LF], p[P_LR])  # (5)
         _store_if(wk, (R_AUX + A_THETA) * LANES + ln, th, a)
         _store_if(wk, (R_AUX + A_BODY_BETA) * LANES + ln, wk[(R_C + 14) * LANES + ln], a)
         _store_if(wk, (R_AUX + A_SPEED) * LANES + ln, wk[(R_C + 15) * LANES + ln], a)
-        _store_if(wk, (R_AUX + A_DELTA_NEXT) * LANES + ln, wk[(R_Q + 0) * LANES + ln], a)
-        _store_if(wk, (R_AUX + A_ALT_NEXT) * LANES + ln, wk[(R_Q + 1) * LANES + ln], a)
-        _store_if(wk, (R_AUX + A_ATR_NEXT) * LANES + ln, wk[(R_Q + 2) * LANES + ln], a)
-        _store_if(wk, (R_AUX + A_BRAKE_SHORT) * LANES + ln, wk[(R_Q + 40) * LANES + ln], a)
-        _store_if(wk, (R_AUX + A_ADEM) * LANES + ln, 0.0, a)
+
+
+@njit(cache=True, error_model="numpy", forceinline=True)
+def _finite_lanes(fin, y, aux) -> None:
+    """``fin[ln]`` = 1 when every state and aux value of lane ``ln`` is finite, else 0: the
+    sum of x * 0 over them is 0 for finite values and NaN with an inf or a NaN among them
+    (``run_case``'s test, for all lanes in one packed pass)."""
+    for ln in range(LANES):
+        fin[ln] = 0.0
+    for i in range(NSTATE):
+        for ln in range(LANES):
+            fin[ln] += y[i, ln] * 0.0
+    for i in range(NAUX):
+        for ln in range(LANES):
+            fin[ln] += aux[i, ln] * 0.0
+    for ln in range(LANES):
+        fin[ln] = 1.0 if fin[ln] == 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy", forceinline=True)
+def _count_evaluations(cnt, aux, counted) -> bool:
+    """Add an evaluation of the lanes with ``counted`` != 0 to their counts (``cnt`` rows:
+    evaluations, the sum and the maximum of the loop iterations; selects, packed) and tell
+    whether any of them has an event to record: a loop that did not converge, a tyre without
+    load or beyond its force peak, a braking demand not met (rows 3-4 of ``cnt`` and the
+    first-occurrence times are the caller's, per lane: its event loop runs only when this
+    says so, so a new event there needs its condition here too)."""
+    flag = 0.0
+    for ln in range(LANES):
+        c = counted[ln] != 0.0
+        it = aux[A_ITER, ln]
+        n0 = cnt[0, ln] + 1.0
+        n1 = cnt[1, ln] + it
+        n2 = max(cnt[2, ln], it)
+        cnt[0, ln] = n0 if c else cnt[0, ln]
+        cnt[1, ln] = n1 if c else cnt[1, ln]
+        cnt[2, ln] = n2 if c else cnt[2, ln]
+        e = (
+            (aux[A_CONV, ln] == 0.0)
+            | (aux[A_W, ln] <= 0.0)
+            | (aux[A_W + 1, ln] <= 0.0)
+            | (aux[A_W + 2, ln] <= 0.0)
+            | (aux[A_W + 3, ln] <= 0.0)
+            | (aux[A_SAT, ln] != 0.0)
+            | (aux[A_SAT + 1, ln] != 0.0)
+            | (aux[A_SAT + 2, ln] != 0.0)
+            | (aux[A_SAT + 3, ln] != 0.0)
+            | (aux[A_BRAKE_SHORT, ln] != 0.0)
+        )
+        flag += 1.0 if (e & c) else 0.0
+    return flag != 0.0
 
 
 @njit(cache=True, error_model="numpy", forceinline=True)
@@ -635,6 +701,8 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
         g0 = np.zeros((3, LANES))
         dg = np.zeros((3, LANES))
         yl = np.zeros(NSTATE)  # one lane's state and aux, contiguous, for the monitors
+        fin = np.zeros(LANES)  # 1: the lane's state and aux are finite (at stage 0)
+        cntd = np.zeros(LANES)  # 1: the lane's evaluation counts (run_case counts it)
         al = np.zeros(NAUX)
         spin_beta = p[P_SPIN_BETA]
         f_min = p[P_MIN_SPEED_FRACTION]
@@ -824,17 +892,21 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                             continue
                         if BRAKING:  # the closure's constants: numba prunes the other forms
                             if FLAT:
-                                eval_lanes(wk, p, True, True)
+                                eval_lanes(wk, p, True, True, stage == 0)
                             else:
-                                eval_lanes(wk, p, True)
+                                eval_lanes(wk, p, True, full=stage == 0)
                         elif FLAT:
-                            eval_lanes(wk, p, False, True)
+                            eval_lanes(wk, p, flat=True, full=stage == 0)
                         else:  # the open loop's general form (no braking code)
-                            eval_lanes(wk, p)
+                            eval_lanes(wk, p, full=stage == 0)
+                        for ln in range(LANES):  # evaluate's A_ADEM (eval_lanes writes 0)
+                            aux[A_ADEM, ln] = ad[ln] if act[ln] != 0.0 else aux[A_ADEM, ln]
+                            cntd[ln] = act[ln]  # the lanes whose evaluation counts
+                        if stage == 0:  # the state and aux of every lane finite?
+                            _finite_lanes(fin, y, aux)
                         for ln in range(nl):
                             if act[ln] == 0.0:
                                 continue
-                            aux[A_ADEM, ln] = ad[ln]  # evaluate's A_ADEM (eval_lanes writes 0)
                             tp = tpa[ln]
                             ts = tsa[ln]
                             lp = part if two[ln] else 0  # run_case's part of this lane
@@ -912,40 +984,14 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                         summ[ln, K_DELAY_T] = ts
                                         stop[ln] = True
                                         live[ln] = False
+                                        cntd[ln] = 0.0  # (run_case counts nothing of it)
                                         continue
-                            evl = ev[ln]
-                            if aux[A_CONV, ln] == 0.0:
-                                cnt[3, ln] += 1.0
-                                if evl[E_LOOP] < 0.0:
-                                    evl[E_LOOP] = ts
-                            for i in range(4):
-                                if aux[A_W + i, ln] <= 0.0 and evl[E_LIFT + i] < 0.0:
-                                    evl[E_LIFT + i] = ts
-                                if aux[A_SAT + i, ln] != 0.0 and evl[E_SAT + i] < 0.0:
-                                    evl[E_SAT + i] = ts
-                            if evl[E_SIDE] < 0.0 and (
-                                (aux[A_W, ln] <= 0.0 and aux[A_W + 2, ln] <= 0.0)
-                                or (aux[A_W + 1, ln] <= 0.0 and aux[A_W + 3, ln] <= 0.0)
-                            ):
-                                evl[E_SIDE] = ts
-                            if aux[A_BRAKE_SHORT, ln] != 0.0:
-                                cnt[4, ln] += 1.0
-                                if evl[E_BRAKE] < 0.0:
-                                    evl[E_BRAKE] = ts
-                            cnt[0, ln] += 1.0
-                            cnt[1, ln] += aux[A_ITER, ln]
-                            cnt[2, ln] = max(cnt[2, ln], aux[A_ITER, ln])
                             if stage != 0:
                                 continue
                             w1[0, ln] = aux[A_DELTA_NEXT, ln]
                             w1[1, ln] = aux[A_ALT_NEXT, ln]
                             w1[2, ln] = aux[A_ATR_NEXT, ln]
-                            z = 0.0
-                            for i in range(NSTATE):
-                                z += y[i, ln] * 0.0
-                            for i in range(NAUX):
-                                z += aux[i, ln] * 0.0
-                            if not math.isfinite(z):
+                            if fin[ln] == 0.0:  # a state or aux value not finite
                                 status[ln] = STATUS_FAILED
                                 stop[ln] = True
                                 live[ln] = False
@@ -954,9 +1000,10 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 yl[i] = y[i, ln]
                             for i in range(NAUX):
                                 al[i] = aux[i, ln]
-                            sml = summ[ln]
                             if s == 0 and lp == 0:  # a record sample: monitor, envelope, history
-                                _monitor_point(tp, yl, al, sml, evl, dp[ln], ks[0, S_DSW, ln], p)
+                                _monitor_point(
+                                    tp, yl, al, summ[ln], ev[ln], dp[ln], ks[0, S_DSW, ln], p
+                                )
                                 ay = abs(yl[S_Y])
                                 if ay > max_y[ln]:
                                     max_y[ln] = ay
@@ -967,18 +1014,18 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                     _write_row(hist[ln], k, yl, al)
                                 rows[ln] = k + 1
                             speed = math.sqrt(yl[S_U] * yl[S_U] + yl[S_V] * yl[S_V])
-                            if sml[K_T_STOP] == np.inf and speed <= STOP_SPEED:
-                                sml[K_T_STOP] = tp
+                            if summ[ln, K_T_STOP] == np.inf and speed <= STOP_SPEED:
+                                summ[ln, K_T_STOP] = tp
                                 if sp_prev[ln] > STOP_SPEED:
-                                    sml[K_T_STOP] = t_prev[ln] + (tp - t_prev[ln]) * (
+                                    summ[ln, K_T_STOP] = t_prev[ln] + (tp - t_prev[ln]) * (
                                         (sp_prev[ln] - STOP_SPEED) / (sp_prev[ln] - speed)
                                     )
                             sp_prev[ln] = speed
                             t_prev[ln] = tp
-                            if evl[E_SLOW] < 0.0 and (
+                            if ev[ln, E_SLOW] < 0.0 and (
                                 abs(yl[S_U]) < u_reg or speed - half_d * abs(yl[S_R]) < u_reg
                             ):
-                                evl[E_SLOW] = tp
+                                ev[ln, E_SLOW] = tp
                             vm = v_min[ln]
                             if tp >= t_b:  # braking: against the speed the demand alone leaves
                                 v0 = speeds[ln]
@@ -986,10 +1033,10 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 vm = min(f_min * u_cmd, u_cmd - abs(scales[ln]) * vg_peak)
                             if abs(al[A_BODY_BETA]) > spin_beta or speed < vm:
                                 status[ln] = STATUS_SPIN
-                                evl[E_SPIN] = tp
+                                ev[ln, E_SPIN] = tp
                                 if s != 0 or lp != 0:  # the state enters the maxima, not the rows
                                     _monitor_point(
-                                        tp, yl, al, sml, evl, dp[ln], ks[0, S_DSW, ln], p
+                                        tp, yl, al, summ[ln], ev[ln], dp[ln], ks[0, S_DSW, ln], p
                                     )
                                     max_y[ln] = max(max_y[ln], abs(yl[S_Y]))
                                 stop[ln] = True
@@ -997,6 +1044,32 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 continue
                             if last:
                                 stop[ln] = True
+                        # the evaluation's counts and events (run_case's), for the lanes that
+                        # counted: counts packed; the events' lane loop only when some lane
+                        # has one (a loop failure, a lifted or saturated tyre, a short brake)
+                        if _count_evaluations(cnt, aux, cntd):
+                            for ln in range(nl):
+                                if cntd[ln] == 0.0:
+                                    continue
+                                ts = tsa[ln]
+                                if aux[A_CONV, ln] == 0.0:
+                                    cnt[3, ln] += 1.0
+                                    if ev[ln, E_LOOP] < 0.0:
+                                        ev[ln, E_LOOP] = ts
+                                for i in range(4):
+                                    if aux[A_W + i, ln] <= 0.0 and ev[ln, E_LIFT + i] < 0.0:
+                                        ev[ln, E_LIFT + i] = ts
+                                    if aux[A_SAT + i, ln] != 0.0 and ev[ln, E_SAT + i] < 0.0:
+                                        ev[ln, E_SAT + i] = ts
+                                if ev[ln, E_SIDE] < 0.0 and (
+                                    (aux[A_W, ln] <= 0.0 and aux[A_W + 2, ln] <= 0.0)
+                                    or (aux[A_W + 1, ln] <= 0.0 and aux[A_W + 3, ln] <= 0.0)
+                                ):
+                                    ev[ln, E_SIDE] = ts
+                                if aux[A_BRAKE_SHORT, ln] != 0.0:
+                                    cnt[4, ln] += 1.0
+                                    if ev[ln, E_BRAKE] < 0.0:
+                                        ev[ln, E_BRAKE] = ts
                     for ln in range(nl):  # the RK4 update of the lanes that took this part
                         if stop[ln] or (part == 0 and not two[ln]):
                             continue
