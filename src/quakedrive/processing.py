@@ -19,6 +19,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from quakedrive import iir
 from quakedrive.errors import ParameterError
 from quakedrive.records import GroundMotion, check_acc
 
@@ -43,9 +44,9 @@ __all__ = [
 
 
 def _signal():
-    """``scipy.signal``, imported on first use: it pulls in scipy.integrate, stats, optimize and
-    interpolate (0.5 s), which a process that only runs the kernel on prepared motions (the
-    paper study's compile-ahead child, docs/paper.md) never needs."""
+    """``scipy.signal``, imported on first use (~1 s with scipy 1.17: it parses its docstrings
+    and pulls in scipy.integrate, stats, optimize and interpolate); the band-pass does without
+    it (:mod:`quakedrive.iir`, the same numbers), so the paper study never imports it."""
     from scipy import signal
 
     return signal
@@ -167,8 +168,13 @@ def _design(dt, low_hz, high_hz, order, zero_phase) -> tuple[np.ndarray, dict]:
     f_hi = math.atan(w_hi) * fs / math.pi
     if f_hi >= nyq * 0.999:
         f_hi = nyq * 0.999
-    hp = _signal().butter(n, f_lo, btype="highpass", fs=fs, output="sos")
-    lp = _signal().butter(n, f_hi, btype="lowpass", fs=fs, output="sos")
+    try:
+        hp = iir.butter_sos(n, f_lo, fs, highpass=True)
+        lp = iir.butter_sos(n, f_hi, fs, highpass=False)
+    except ValueError as err:
+        raise ParameterError(
+            "band", f"the {lo:g}-{hi:g} Hz band-pass cannot be designed at dt {d:g} s ({err})"
+        ) from None
     sos = np.vstack([hp, lp])
     info = {
         "low_hz": lo,
@@ -192,9 +198,10 @@ def bandpass(
     order: int = 4,
     zero_phase: bool = True,
 ) -> np.ndarray:
-    """Butterworth band-pass [cm/s2]: zero-phase (``scipy.signal.sosfiltfilt``) or causal
-    (``sosfilt``).  Corners are the -3 dB points of the filter as applied (see
-    :func:`bandpass_design`); the upper corner is clipped to 0.9 x Nyquist with a warning.
+    """Butterworth band-pass [cm/s2]: zero-phase (:func:`quakedrive.iir.sosfiltfilt`, scipy's
+    ``sosfiltfilt``) or causal (:func:`quakedrive.iir.sosfilt`).  Corners are the -3 dB points
+    of the filter as applied (see :func:`bandpass_design`); the upper corner is clipped to
+    0.9 x Nyquist with a warning.
 
     Raises
     ------
@@ -221,9 +228,9 @@ def _filter(sos: np.ndarray, a: np.ndarray, zero_phase: bool, info: dict) -> np.
                 n_sec = sos.shape[0]
                 zeros = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
                 padlen = min(3 * (2 * n_sec + 1 - zeros), a.size - 1)
-                out = _signal().sosfiltfilt(sos, a, padlen=padlen)
+                out = iir.sosfiltfilt(sos, a, padlen=padlen)
             else:
-                out = _signal().sosfilt(sos, a)
+                out = iir.sosfilt(sos, a)
     except (np.linalg.LinAlgError, ValueError) as err:
         raise ParameterError(
             "band", f"the {band} band-pass cannot be applied at dt {1 / info['fs_hz']:g} s ({err})"
