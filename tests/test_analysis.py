@@ -71,6 +71,34 @@ def test_vertical_transfer_limits_and_peak_near_1_2_hz():
     assert fpk == pytest.approx(fine[np.argmax(np.abs(1 - (2 * np.pi * fine) ** 2 * g))], abs=2e-4)
 
 
+def test_peak_is_the_zero_of_the_analytic_slope_and_agrees_with_a_bounded_search():
+    """The slope of |H|^2 (analytic) against a central difference of |H|^2, and the peak
+    against scipy's bounded Brent search (an independent optimiser, xatol 1e-12) and the
+    largest |H| at its neighbours."""
+    from scipy.optimize import minimize_scalar
+
+    from quakedrive.analysis import _vehicle, _vertical_slope
+
+    for name in ("compact", "sedan", "bus", {"m2": 1500.0, "a3": 7000.0}):
+        veh = _vehicle(name)
+        for f in (0.3, 1.0, 1.2, 3.0, 12.0):
+            w, dw = 2 * np.pi * f, 1e-5 * 2 * np.pi * f
+            fd = (abs(vertical_transfer(veh, [f * (1 + 1e-5)])[0]) ** 2
+                  - abs(vertical_transfer(veh, [f * (1 - 1e-5)])[0]) ** 2) / (2 * dw)  # fmt: skip
+            assert _vertical_slope(veh, w) == pytest.approx(fd, rel=1e-6, abs=1e-12)
+        fpk = peak_frequency(name)
+        ref = minimize_scalar(
+            lambda f, v=veh: -abs(vertical_transfer(v, [f])[0]),
+            bounds=(0.5 * fpk, 2.0 * fpk), method="bounded", options={"xatol": 1e-12},
+        ).x  # fmt: skip
+        assert fpk == pytest.approx(ref, rel=1e-7)
+        h = np.abs(vertical_transfer(veh, [fpk * (1 - 1e-6), fpk, fpk * (1 + 1e-6)]))
+        assert h[1] >= h[0] and h[1] >= h[2]
+    # a range that leaves the peak out: the end nearest to it
+    assert peak_frequency("compact", 2.0, 30.0) == pytest.approx(2.0)
+    assert peak_frequency("compact", 0.1, 0.5) == pytest.approx(0.5)
+
+
 def test_front_cornering_stiffness_includes_the_steering_compliance():
     # solve the front-axle loop of eq. (17) with the full Magic Formula at a tiny slip angle:
     # beta_t = beta_kin - delta, delta = 2 t(beta_t) Y(beta_t) / Kst

@@ -52,7 +52,10 @@ def test_cli_and_study_modules_import_nothing_heavy():
 
 
 def test_paper_run_never_imports_the_reference_solver_or_dask(tmp_path):
-    """A whole (small) study loads neither ``quakedrive.reference`` (solve_ivp) nor dask."""
+    """A whole (small) study loads neither ``quakedrive.reference`` (solve_ivp) nor dask,
+    nor scipy.signal, scipy.integrate, scipy.optimize (~1.3 s of imports together: the
+    band-pass is :mod:`quakedrive.iir`, the SI trapezoid and the Fig. 4 peak are the
+    project's own)."""
     out = _python(
         f"""
         import json, sys
@@ -60,7 +63,9 @@ def test_paper_run_never_imports_the_reference_solver_or_dask(tmp_path):
         code = main(["paper", "--out", {str(tmp_path / "out")!r}, "--pga-levels", "400",
                      "--speeds", "100", "--duration-scale", "0.1", "--json", "--no-progress"])
         print(json.dumps({{"code": code,
-                          "loaded": [m for m in ("quakedrive.reference", "dask", "distributed")
+                          "loaded": [m for m in ("quakedrive.reference", "dask", "distributed",
+                                                 "scipy.signal", "scipy.integrate",
+                                                 "scipy.optimize")
                                      if m in sys.modules]}}))
         """
     )

@@ -102,35 +102,60 @@ def vertical_transfer(vehicle: Any = "compact", freqs_hz=None) -> np.ndarray:
     """
     veh = _vehicle(vehicle)
     f = _freqs(freqs_hz)
-    w = 2.0 * np.pi * f
+    _, a12, _, rhs1, det = _eq7_terms(veh, 2.0 * np.pi * f)
+    return -a12 * rhs1 / det
+
+
+def _eq7_terms(veh, w):
+    """The entries of eq. (7)'s 2x2 system at ``w`` [rad/s] (:func:`vertical_transfer`):
+    ``a11, a12, a22``, the right-hand side's ``rhs1`` and the determinant."""
     m1, m2, k1, k2, c1, c2 = (getattr(veh, k) for k in ("m1", "m2", "k1", "k2", "c1", "c2"))
     a11 = k1 + k2 + 1j * w * (c1 + c2) - w**2 * m1
     a12 = -(k2 + 1j * w * c2)
     a22 = k2 + 1j * w * c2 - w**2 * m2
     rhs1 = k1 + 1j * w * c1
-    det = a11 * a22 - a12 * a12
-    return -a12 * rhs1 / det
+    return a11, a12, a22, rhs1, a11 * a22 - a12 * a12
+
+
+def _vertical_slope(veh, w: float) -> float:
+    """d|H|^2/dw [s/rad] of eq. (7) at ``w`` [rad/s]: the derivative of each term of
+    :func:`_eq7_terms` (``a11, a12, a22, rhs1`` are polynomials in ``jw``), so
+    ``dH/dw = -(a12' rhs1 + a12 rhs1') / det + a12 rhs1 det' / det^2`` and
+    ``d|H|^2/dw = 2 Re(conj(H) dH/dw)``."""
+    m1, m2, c1, c2 = veh.m1, veh.m2, veh.c1, veh.c2
+    a11, a12, a22, rhs1, det = _eq7_terms(veh, w)
+    d11, d12, d22, drhs = 1j * (c1 + c2) - 2 * w * m1, -1j * c2, 1j * c2 - 2 * w * m2, 1j * c1
+    ddet = d11 * a22 + a11 * d22 - 2 * a12 * d12
+    h = -a12 * rhs1 / det
+    dh = -(d12 * rhs1 + a12 * drhs) / det + a12 * rhs1 * ddet / det**2
+    return float(2.0 * (np.conj(h) * dh).real)
 
 
 def peak_frequency(vehicle: Any = "compact", fmin: float = 0.1, fmax: float = 30.0) -> float:
     """Frequency [Hz] of the maximum of |z2 / z_in| (eq. 7) between ``fmin`` and ``fmax``.
 
-    A log-spaced grid of 2000 points locates the peak, a bounded scalar search refines it to
-    1e-9 Hz.
+    A log-spaced grid of 2000 points locates the peak; there the slope of |H|^2
+    (:func:`_vertical_slope`, analytic) changes sign from + to -, and bisection on that sign
+    brackets the peak to the last bit of the frequency (no optimiser, no scipy.optimize
+    import; the bounded Brent search used before stopped within ~1e-8, 4e-11 off for the
+    compact car).  A peak at an end of the range is returned as that end.
     """
-    from scipy.optimize import minimize_scalar
-
+    veh = _vehicle(vehicle)
     grid = np.geomspace(fmin, fmax, 2000)
-    mag = np.abs(vertical_transfer(vehicle, grid))
-    k = int(np.argmax(mag))
-    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-    res = minimize_scalar(
-        lambda f: -abs(vertical_transfer(vehicle, [f])[0]),
-        bounds=(lo, hi),
-        method="bounded",
-        options={"xatol": 1e-9},
-    )
-    return float(res.x)
+    k = int(np.argmax(np.abs(vertical_transfer(veh, grid))))
+    pts = [float(grid[i]) for i in range(max(k - 1, 0), min(k + 2, grid.size))]
+    slope = [_vertical_slope(veh, 2 * np.pi * f) for f in pts]
+    for i in range(len(pts) - 1):
+        lo, hi = pts[i], pts[i + 1]
+        if slope[i] > 0 > slope[i + 1]:  # the peak is inside [lo, hi]
+            while lo < 0.5 * (lo + hi) < hi:
+                mid = 0.5 * (lo + hi)
+                if _vertical_slope(veh, 2 * np.pi * mid) > 0:
+                    lo = mid
+                else:
+                    hi = mid
+            return lo
+    return float(grid[k])  # at an end of the range (or exactly on a grid point)
 
 
 # ------------------------------------------------------------------------------------------

@@ -330,17 +330,23 @@ def _si_periods() -> np.ndarray:
     return np.linspace(t0, t1, int(round((t1 - t0) / SI_PERIOD_STEP)) + 1)
 
 
+def _trapezoid(y: np.ndarray, x: np.ndarray) -> np.ndarray | float:
+    """Trapezoid rule over the first axis of ``y`` at abscissae ``x``:
+    ``sum (x[i+1] - x[i]) (y[i+1] + y[i]) / 2`` (the same operations as
+    ``scipy.integrate.trapezoid``, whose import costs 0.3 s and pulls in scipy.optimize)."""
+    d = np.diff(x).reshape((-1,) + (1,) * (y.ndim - 1))
+    return (d * (y[1:] + y[:-1]) / 2.0).sum(axis=0)
+
+
 def si_value(acc, dt: float) -> float:
     """Spectrum intensity (SI value) [cm/s] of one component, Housner-type as used in Japan:
 
     ``SI = 1/2.4 * integral_{0.1}^{2.5} Sv(T, h = 0.2) dT``, ``Sv`` the relative velocity
     response spectrum [cm/s]; trapezoid rule on periods 0.1, 0.15, ..., 2.5 s.
     """
-    from scipy.integrate import trapezoid  # here: scipy.integrate costs 0.3 s to import
-
     T = _si_periods()
     sv = sdof_peaks(acc, dt, T, SI_DAMPING)[:, 1]
-    return float(trapezoid(sv, T) / (T[-1] - T[0]))
+    return float(_trapezoid(sv, T) / (T[-1] - T[0]))
 
 
 def si_value_max_horizontal(acc1, acc2, dt: float) -> tuple[float, float]:
@@ -350,16 +356,14 @@ def si_value_max_horizontal(acc1, acc2, dt: float) -> tuple[float, float]:
     ``acc1 cos(theta) + acc2 sin(theta)``; SI(theta) is evaluated every 5 deg over
     [0, 180) and then every 0.5 deg within 4 deg of the best.  Returns ``(si_cm_s, theta_deg)``.
     """
-    from scipy.integrate import trapezoid
-
     T = _si_periods()
     width = T[-1] - T[0]
     pair = RotatedPair(acc1, acc2, dt, T, SI_DAMPING)  # both responses stepped once per period
     coarse = np.arange(0.0, 180.0, 5.0)
-    si = trapezoid(pair.sv(coarse), T, axis=0) / width
+    si = _trapezoid(pair.sv(coarse), T) / width
     best = coarse[int(np.argmax(si))]
     fine = best + np.arange(-4.0, 4.01, 0.5)  # 17 angles
-    si_f = trapezoid(pair.sv(fine), T, axis=0) / width
+    si_f = _trapezoid(pair.sv(fine), T) / width
     if si_f.max() > si.max():
         j = int(np.argmax(si_f))
         return float(si_f[j]), float(fine[j] % 180.0)
