@@ -11,7 +11,8 @@ Fig. 11 spectra).  Two cases take turns in every round:
 
 Goals (issue 14): warm <= 4 s, cold <= 20 s.  With ``--records-dir`` holding the real records
 (``../shared/records``), a warm run on ``examples/records.toml`` takes turns too.  The stage
-times printed are the warm run's own ``timings_s`` (median run).
+times printed are the last warm and cold runs' own ``timings_s`` (the cold run's
+``compile_wait`` is the time the study waited for the kernel's compilation in its child).
 
 Usage::
 
@@ -133,10 +134,15 @@ def main() -> None:
             print(f"{k}: baseline / this tree (medians, side by side): {r:.2f}")
     summary = json.loads(results["warm"])
     stages = summary["timings_s"]
-    print("\nstages of the last warm run (in-process, its summary.json):")
+    cold_stages = json.loads(results["cold"])["timings_s"]  # compile_wait: the child's compile
+    print("\nstages of the last warm and cold runs (in-process, their summary.json):")
     print(
         table(
-            ("stage", "time [s]"), [(k.removesuffix("_s"), f"{v:.2f}") for k, v in stages.items()]
+            ("stage", "warm [s]", "cold [s]"),
+            [
+                (k.removesuffix("_s"), f"{v:.2f}", f"{cold_stages.get(k, float('nan')):.2f}")
+                for k, v in stages.items()
+            ],
         )
     )
     ranking = ", ".join(
