@@ -89,6 +89,8 @@ def test_bad_input_is_refused_with_what_was_expected():
         iir.butter_sos(4, 50.0, 100.0, highpass=False)
     with pytest.raises(ValueError, match="inside"):
         iir.butter_sos(4, 0.0, 100.0, highpass=True)
+    with pytest.raises(ValueError, match="inside"):
+        iir.butter_sos(4, float("nan"), 100.0, highpass=True)
     with pytest.raises(ValueError, match="order must be >= 1"):
         iir.butter_sos(0, 1.0, 100.0, highpass=True)
     with pytest.raises(ValueError, match=r"shape \(n_sections, 6\)"):

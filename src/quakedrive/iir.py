@@ -61,7 +61,7 @@ def butter_sos(order: int, corner_hz: float, fs_hz: float, highpass: bool) -> np
         raise ValueError(f"filter order must be >= 1, got {order!r}")
     fs_user = float(fs_hz)
     wn = np.asarray(corner_hz, dtype=np.float64) / (fs_user / 2)  # normalised: Nyquist = 1
-    if wn <= 0 or wn >= 1:
+    if not 0 < wn < 1:  # NaN too
         raise ValueError(f"corner {corner_hz} Hz must be inside (0, {fs_user / 2}) Hz")
     # analog prototype (buttap): no zeros, poles on the unit circle, gain 1
     z = np.asarray([], dtype=np.float64)
