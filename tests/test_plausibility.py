@@ -51,6 +51,22 @@ def test_find_spikes_matches_the_definition(seed):
     assert list(plausibility.find_spikes(acc, dt)) == _brute_spikes(acc, dt)
 
 
+def test_window_max_is_the_running_maximum():
+    """Against the definition (a max per window) and scipy.ndimage's maximum_filter1d (an
+    independent implementation), for window sizes around the block boundaries."""
+    from scipy.ndimage import maximum_filter1d
+
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 7, 100, 1001):
+        x = np.abs(rng.normal(0, 1, n))
+        for size in sorted({s for s in (1, 2, 3, 10, n) if s <= n}):
+            got = plausibility.window_max(x, size)
+            assert got.size == n - size + 1
+            assert np.array_equal(got, [x[k : k + size].max() for k in range(n - size + 1)])
+            ref = maximum_filter1d(x, size=size, mode="constant", cval=0.0, origin=-(size // 2))
+            assert np.array_equal(got, ref[: n - size + 1])
+
+
 def test_a_sine_and_its_peak_are_not_spikes():
     t = np.arange(0, 20, 0.01)
     acc = 300 * np.sin(2 * np.pi * 1.3 * t) * np.exp(-(((t - 8) / 3) ** 2))

@@ -119,6 +119,25 @@ def layout_from_lines(line_no: np.ndarray) -> dict | None:
     return sample_lines(int(line_no[0]), 1, [(int(s), int(line_no[s])) for s in starts])
 
 
+def window_max(x: np.ndarray, size: int) -> np.ndarray:
+    """``m[k] = max(x[k : k + size])`` for ``k = 0 .. x.size - size`` (a running maximum).
+
+    van Herk / Gil-Werman: in blocks of ``size`` samples, the maxima from each block's start
+    (``g``) and to each block's end (``h``); a window spans at most two blocks, so
+    ``m[k] = max(h[k], g[k + size - 1])``: O(n) with NumPy alone (``scipy.ndimage``'s
+    ``maximum_filter1d`` computes the same and costs 0.18 s to import).
+    """
+    n = x.size
+    nb = -(-n // size)
+    padded = np.full(nb * size, -np.inf)
+    padded[:n] = x
+    blocks = padded.reshape(nb, size)
+    g = np.maximum.accumulate(blocks, axis=1).ravel()
+    h = np.maximum.accumulate(blocks[:, ::-1], axis=1)[:, ::-1].ravel()
+    k = np.arange(n - size + 1)
+    return np.maximum(h[k], g[k + size - 1])
+
+
 def find_spikes(acc: np.ndarray, dt: float) -> np.ndarray:
     """Indices of the samples that are spikes (see the module docstring, check 5).
 
@@ -128,8 +147,6 @@ def find_spikes(acc: np.ndarray, dt: float) -> np.ndarray:
     ``P`` is the largest ``|d|`` away from every candidate burst (so the floor is not set by the
     spike itself).
     """
-    from scipy.ndimage import maximum_filter1d
-
     a = np.asarray(acc, dtype=np.float64)
     n = a.size
     x = np.abs(a - np.median(a))
@@ -137,8 +154,7 @@ def find_spikes(acc: np.ndarray, dt: float) -> np.ndarray:
     e = SPIKE_BURST_HALF_WIDTH
     size = w - e  # samples i-w .. i-e-1 on the left, i+e+1 .. i+w on the right
     pad = np.concatenate([np.zeros(w), x, np.zeros(w)])
-    # maximum_filter1d with origin -(size // 2) gives m[k] = max(pad[k : k + size])
-    m = maximum_filter1d(pad, size=size, mode="constant", cval=0.0, origin=-(size // 2))
+    m = window_max(pad, size)  # m[k] = max(pad[k : k + size]), k = 0 .. n + w + e
     left = m[0:n]
     right = m[w + e + 1 : w + e + 1 + n]
     around = np.maximum(left, right)
