@@ -10,7 +10,9 @@ Fig. 11 spectra).  Two cases take turns in every round:
   quakedrive's own cache housekeeping, :mod:`quakedrive.numba_cache`, honours the variable too).
 
 Goals (issue 14): warm <= 4 s, cold <= 20 s.  With ``--records-dir`` holding the real records
-(``../shared/records``), a warm run on ``examples/records.toml`` takes turns too.  The stage
+(``../shared/records``), a warm run on ``examples/records.toml`` takes turns too, and so does
+``quakedrive run`` on the JMA Kobe record (one record read and one case: the command's fixed
+costs, imports first; with ``--baseline-src`` the other tree's too).  The stage
 times printed are the last warm and cold runs' own ``timings_s`` (the cold run's
 ``compile_wait`` is the time the study waited for the kernel's compilation in its child).
 
@@ -92,6 +94,14 @@ def _cases(tmp: Path, extra: list[str], records_dir: Path | None, baseline: Path
         cases["warm, real records"] = run_process(
             _command(tmp / "real", ["--records", str(manifest)]), env
         )
+        kobe = [str(records_dir / "01_kobe_1995_JMA_Kobe" / f"RSN1106_KOBE_KJM{c}.AT2")
+                for c in ("000", "090", "-UP")]  # fmt: skip
+        run_cmd = [sys.executable, "-m", "quakedrive.cli", "run", *kobe, "--pga", "800", "--json"]
+        cases["warm, run Kobe"] = run_process(run_cmd, env)  # one record read, one case
+        if baseline is not None:
+            cases["warm, run Kobe, baseline"] = run_process(
+                run_cmd, {**env, "PYTHONPATH": str(baseline)}
+            )
     return cases
 
 
@@ -128,7 +138,7 @@ def main() -> None:
     print(timing_note(repeat, warmup="one untimed run that filled the warm cache"))
     ratio = timings["cold"].median / timings["warm"].median
     print(f"cold / warm (medians, side by side): {ratio:.1f}")
-    for k in ("warm", "cold"):
+    for k in ("warm", "cold", "warm, run Kobe"):
         if f"{k}, baseline" in timings:
             r = timings[f"{k}, baseline"].median / timings[k].median
             print(f"{k}: baseline / this tree (medians, side by side): {r:.2f}")
