@@ -73,6 +73,29 @@ def test_paper_run_never_imports_the_reference_solver_or_dask(tmp_path):
     assert last == {"code": 0, "loaded": []}
 
 
+def test_one_run_imports_neither_pandas_nor_scipy_signal_or_ndimage(tmp_path):
+    """``quakedrive run`` on one record (summary as JSON) builds no table: pandas (0.24 s),
+    scipy.signal (~1 s) and scipy.ndimage (0.18 s) stay unloaded."""
+    import numpy as np
+
+    t = np.arange(0.0, 20.0, 0.01)
+    a = 100 * np.sin(2 * np.pi * 1.5 * t) * np.exp(-(((t - 10) / 5) ** 2))
+    rec = tmp_path / "rec.txt"
+    np.savetxt(rec, np.c_[t, a, 0.8 * a, 0.3 * a], fmt="%.6f")
+    out = _python(
+        f"""
+        import json, sys
+        from quakedrive.cli import main
+        code = main(["run", {str(rec)!r}, "--columns", "time,NS,EW,UD", "--units", "gal",
+                     "--json"])
+        loaded = [m for m in ("pandas", "scipy.signal", "scipy.ndimage") if m in sys.modules]
+        print(json.dumps({{"code": code, "loaded": loaded}}))
+        """
+    )
+    last = json.loads(out.strip().splitlines()[-1])
+    assert last == {"code": 0, "loaded": []}
+
+
 def test_is_cached_follows_numba_index(tmp_path):
     """False before the first compilation, True after it and in the next process, False
     again once the source changes (numba would recompile)."""

@@ -52,11 +52,14 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from quakedrive.errors import InputError, ParameterError, QuakedriveError
+
+if TYPE_CHECKING:  # pandas is imported where a table is built (0.24 s; `quakedrive run` needs none)
+    import pandas as pd
 
 #: Lane width of Japanese expressways [m] (Road Structure Ordinance, class 1: 3.5 m).
 LANE_WIDTH_M = 3.5
@@ -449,7 +452,7 @@ def thresholds(df: pd.DataFrame, criterion: Criterion, source=None) -> np.ndarra
         return np.full(len(df), float(criterion.threshold))
     if criterion.name == "lane-exit":  # any excursion beyond the edge
         return np.zeros(len(df))
-    widths = {v: vehicle_width(str(v)) for v in pd.unique(df["vehicle"])}
+    widths = {v: vehicle_width(str(v)) for v in df["vehicle"].unique()}
     return np.array(
         [lateral_margin(widths[v], criterion.lane_width_m) for v in df["vehicle"]], dtype=float
     )
@@ -506,4 +509,6 @@ def evaluate(
         failed = failed | df["status"].astype(str).isin(FAIL_STATUSES).to_numpy()
     if "valid" in df.columns:  # e.g. a spin-out after a lift-off
         failed = failed | ~df["valid"].astype(bool).to_numpy()
+    import pandas as pd
+
     return pd.Series(failed, index=df.index, name=criterion.label)

@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from quakedrive import kernel as K
 from quakedrive.model import STATE_NAMES
 from quakedrive.motion import RoadMotion
 from quakedrive.vehicle import Vehicle
+
+if TYPE_CHECKING:  # pandas only where a table is built (to_frame)
+    import pandas as pd
 
 _AUX_NAMES = (
     ("delta", "rad"),
@@ -120,4 +123,6 @@ class Response:
         data = {"t_s": self.t}
         for i, (var, unit) in enumerate(HISTORY_VARIABLES):
             data[f"{var}_{unit}"] = self.history[:, i]
+        import pandas as pd  # here: a summary-only run never needs it
+
         return pd.DataFrame(data)

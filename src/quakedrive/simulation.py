@@ -16,9 +16,9 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from quakedrive import indices
 from quakedrive import kernel as K
@@ -36,6 +36,9 @@ from quakedrive.motion import RoadMotion, prepare  # noqa: F401 - public here to
 from quakedrive.numba_cache import is_cached
 from quakedrive.response import HISTORY_VARIABLES, Response  # noqa: F401 - public here too
 from quakedrive.vehicle import G, Vehicle, get_vehicle
+
+if TYPE_CHECKING:  # pandas is imported by simulate_batch, its one user here (0.24 s)
+    import pandas as pd
 
 #: Default largest integration step [s] (each record interval is split into
 #: ceil(dt / dt_sim) RK4 sub-steps); see docs/model.md for the convergence study.
@@ -499,6 +502,8 @@ def simulate_batch(
         _summary_row(motion, veh, s[c], v[c], summ[c], env[c], ev[c], dt_sim, nsub, env_dt, name)
         for c in range(s.size)
     ]
+    import pandas as pd  # here: `quakedrive run` (one case) never needs it
+
     return pd.DataFrame(rows)
 
 
