@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["butter_sos", "sosfilt", "sosfiltfilt", "sosfilt_zi"]
+__all__ = ["butter_sos", "default_padlen", "sosfilt", "sosfiltfilt", "sosfilt_zi"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -284,6 +284,14 @@ def sosfilt_zi(sos) -> np.ndarray:
     return zi
 
 
+def default_padlen(sos) -> int:
+    """The forward-backward filter's default odd extension [samples] at each end:
+    ``3 (2 n_sections + 1 - zeros)``, ``zeros`` the sections with b2 = a2 = 0 (scipy's
+    ``sosfiltfilt``; 27 for the order-4 band-pass)."""
+    s = np.asarray(sos)
+    return int(3 * (2 * s.shape[0] + 1 - min((s[:, 2] == 0).sum(), (s[:, 5] == 0).sum())))
+
+
 def sosfiltfilt(sos, x, padlen: int | None = None) -> np.ndarray:
     """Zero-phase filtering of the 1-D signal ``x``: forward, then backward, over an odd
     extension of ``padlen`` samples at each end (default ``3 (2 n_sections + 1 - zeros)``,
@@ -300,8 +308,7 @@ def sosfiltfilt(sos, x, padlen: int | None = None) -> np.ndarray:
     xa = np.asarray(x, dtype=np.float64)
     if xa.ndim != 1:
         raise ValueError(f"x must be 1-D, got shape {xa.shape}")
-    ntaps = 2 * s.shape[0] + 1 - min((s[:, 2] == 0).sum(), (s[:, 5] == 0).sum())
-    edge = ntaps * 3 if padlen is None else int(padlen)
+    edge = default_padlen(s) if padlen is None else int(padlen)
     if xa.shape[0] <= edge:
         raise ValueError(
             f"The length of the input vector x must be greater than padlen, which is {edge}."

@@ -216,8 +216,8 @@ def bandpass(
 def _filter(sos: np.ndarray, a: np.ndarray, zero_phase: bool, info: dict) -> np.ndarray:
     """Run the sections over ``a``; numerical failures become a :class:`ParameterError`.
 
-    The forward-backward filter pads each end with a reflection of ``padlen`` samples (scipy's
-    default ``3 (2 n_sections + 1 - ...)``, 27 for order 4); a record shorter than that (a legal
+    The forward-backward filter pads each end with a reflection of ``padlen`` samples
+    (:func:`quakedrive.iir.default_padlen`, 27 for order 4); a record shorter than that (a legal
     0.5 s record at 50 Hz) is padded with ``n - 1`` samples instead of failing.  Corners so low
     that the sections are singular (``--band 1e-9,1e-8``) are refused.
     """
@@ -225,9 +225,7 @@ def _filter(sos: np.ndarray, a: np.ndarray, zero_phase: bool, info: dict) -> np.
     try:
         with np.errstate(all="ignore"):
             if zero_phase:
-                n_sec = sos.shape[0]
-                zeros = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
-                padlen = min(3 * (2 * n_sec + 1 - zeros), a.size - 1)
+                padlen = min(iir.default_padlen(sos), a.size - 1)
                 out = iir.sosfiltfilt(sos, a, padlen=padlen)
             else:
                 out = iir.sosfilt(sos, a)
