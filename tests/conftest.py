@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import logging
 import os
 from pathlib import Path
@@ -55,26 +56,33 @@ S.simulate_batch(m, scales=[1.0] * 8, speeds_kmh=[100.0] * 8, vehicle="sedan")
 
 
 @pytest.fixture(scope="session", autouse=True)
-def compiled_kernels():
+def compiled_kernels(tmp_path_factory):
     """On a cold numba cache (a fresh clone), compile both kernels (and the lane kernel's
     braking and general-tyre specialisations) before the first test, in child processes at
     once, so that no test -- nor each Dask worker of a sweep test -- compiles them again; on a
-    warm cache nothing runs."""
+    warm cache nothing runs.
+
+    With pytest-xdist every worker runs this fixture: a lock in the folder the workers share
+    lets the first compile while the others wait, then find the cache warm (two workers
+    compiling the same kernels at once would take twice as long on two cores)."""
     from quakedrive import kernel, lanes
     from quakedrive.numba_cache import CompileAhead, is_cached
     from quakedrive.studies.paper import _KERNEL_WARMUP
 
-    jobs = []
-    if not is_cached(lanes.block_kernel(False, True)):
-        jobs.append(CompileAhead(_KERNEL_WARMUP))
-    if not is_cached(lanes.block_kernel(True, True)):
-        jobs.append(CompileAhead(_LANE_BRAKING_WARMUP))
-    if not is_cached(lanes.block_kernel(False, False)):
-        jobs.append(CompileAhead(_LANE_CURVED_WARMUP))
-    if not is_cached(kernel.run_batch):
-        jobs.append(CompileAhead(_SCALAR_WARMUP))
-    for job in jobs:
-        job.wait()  # a child that failed leaves the compilation to the first test that calls
+    shared = tmp_path_factory.getbasetemp().parent  # the same for every xdist worker
+    with open(shared / "quakedrive-compile.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
+        jobs = []
+        if not is_cached(lanes.block_kernel(False, True)):
+            jobs.append(CompileAhead(_KERNEL_WARMUP))
+        if not is_cached(lanes.block_kernel(True, True)):
+            jobs.append(CompileAhead(_LANE_BRAKING_WARMUP))
+        if not is_cached(lanes.block_kernel(False, False)):
+            jobs.append(CompileAhead(_LANE_CURVED_WARMUP))
+        if not is_cached(kernel.run_batch):
+            jobs.append(CompileAhead(_SCALAR_WARMUP))
+        for job in jobs:
+            job.wait()  # a child that failed leaves the compilation to the first test that calls
     yield
 
 
