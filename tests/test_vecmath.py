@@ -110,6 +110,51 @@ def test_sin_cos_special_values():
     assert V.sin_cos(0.0) == (0.0, 1.0)
 
 
+@njit(cache=True, error_model="numpy")
+def _sin_pi_all(x, s):
+    for i in range(x.size):
+        s[i] = V.sin_within_pi(x[i])
+
+
+def test_sin_within_pi_errors():
+    """The Magic Formula's sine (|x| <= pi) against libm on dense grids and at the fold
+    (pi/2) and the ends (+-pi): the 2 ulp of its docstring, and sin(x) = x for tiny x."""
+    half = np.pi / 2
+    x = np.concatenate(
+        [
+            np.linspace(-np.pi, np.pi, 2_000_001),
+            np.geomspace(1e-300, np.pi, 200_001),
+            _edges([half, np.pi, 1.0, 1e-8], (-1e-12, -1e-15, 0.0, 1e-15)),
+            [np.nextafter(half, 0.0), np.nextafter(half, 4.0), np.nextafter(np.pi, 0.0)],
+        ]
+    )
+    x = np.concatenate([x, -x])
+    s = np.empty_like(x)
+    _sin_pi_all(x, s)
+    ref = np.sin(x)
+    assert _ulps(s[ref != 0.0], ref[ref != 0.0]) <= 2.0
+    assert np.max(np.abs(s - ref)) <= 2.3e-16
+    assert V.sin_within_pi(np.pi) == np.sin(np.pi)  # pi - fl(pi), from the low part of pi
+    tiny = np.geomspace(1e-300, 1e-9, 1001)
+    s_t = np.empty_like(tiny)
+    _sin_pi_all(tiny, s_t)
+    assert np.array_equal(s_t, tiny)
+    assert V.sin_within_pi(0.0) == 0.0 and math.isnan(V.sin_within_pi(math.nan))
+
+
+def test_sin_within_pi_is_sin_cos_to_two_ulp_where_the_tyres_use_it():
+    """The lateral force's sin(C arctan phi) for C up to 2: the new sine and the quadrant
+    reduction of sin_cos (which the kernels used before) agree to 2 ulp."""
+    phi = np.concatenate([np.linspace(-50.0, 50.0, 200_001), np.geomspace(1e-8, 1e8, 20_001)])
+    for c in (1.0, 1.3, 1.45, 2.0):
+        x = c * np.arctan(phi)
+        a = np.empty_like(x)
+        b = np.empty_like(x)
+        _sin_pi_all(x, a)
+        _sincos_all(x, b, np.empty_like(x))
+        assert _ulps(a[b != 0.0], b[b != 0.0]) <= 2.0
+
+
 def _packed_fraction(asm: str) -> tuple[int, int]:
     """(packed, scalar) double-precision arithmetic operations in an assembly listing: one per
     instruction, two for a fused multiply-add (a multiply and an add, as before they fused:

@@ -80,6 +80,7 @@ def test_vehicle_validation_names_the_parameter(kwargs, name):
         ({"a4": 0.0}, "a4"),
         ({"a3": float("inf")}, "a3"),
         ({"c_lat": -1.3}, "c_lat"),
+        ({"c_lat": 2.01}, "c_lat"),  # the force would reverse at large slip (Eq. 8a)
     ],
 )
 def test_tyre_validation_names_the_parameter(kwargs, name):
@@ -223,3 +224,11 @@ def test_roll_pitch_quasi_static():
     assert M.pitch_angle(2.0, 1100.0, 0.35, 68.6e3, 1.0, 1.635) == pytest.approx(
         1100 * 2.0 * 0.35 / (2 * 68.6e3 / 4 * (1 + 1.635**2))
     )
+
+
+def test_lateral_shape_factor_two_is_the_limit():
+    """C = 2 is allowed (sin(2 arctan phi) = 2 phi/(1 + phi^2) > 0 for phi > 0, falling to 0
+    only as phi -> inf); just above 2 the force of Eq. (8a) turns negative at large phi."""
+    assert Tyre(c_lat=2.0).c_lat == 2.0
+    phi = 1e3
+    assert math.sin(2.0 * math.atan(phi)) > 0.0 > math.sin(2.01 * math.atan(phi))

@@ -453,9 +453,12 @@ def tyre_eval_full(
 
     Eqs. (8)-(10) and (17), the same formulas as :mod:`quakedrive.tyre` fused for speed
     (reciprocals precomputed, sin(2 arctan q) = 2q/(1+q^2)); zero force and zero peak when the
-    load ``w_n`` <= 0 (contact lost).  The slopes are computed only if ``want_slope`` (they
-    only steer the iteration, not its solution): with ang = C arctan(phi), phi(B beta) of
-    Eq. (8a) and cos(ang) = +-sqrt(1 - sin^2 ang) (negative beyond the force peak),
+    load ``w_n`` <= 0 (contact lost: everything is computed and the outputs replaced by zeros
+    with selects, no early return, so that the lane loops have no branch; LLVM's cost model
+    counts the work under a branch at half its cost in scalar code and kept the flat form's
+    iteration loop scalar for it, docs/performance.md).  The slopes are computed only if
+    ``want_slope`` (they only steer the iteration, not its solution): with ang = C arctan(phi),
+    phi(B beta) of Eq. (8a) and cos(ang) = +-sqrt(1 - sin^2 ang) (negative beyond the force peak),
 
     - Y' = dY/dbeta = D cos(ang) C phi' / (1 + phi^2), phi' = B (1 - E) + E B / (1 + (B beta)^2);
     - dSAT/dbeta = t' Y + t Y';
@@ -464,7 +467,9 @@ def tyre_eval_full(
     - dFx/dW likewise from Eq. (10) (nonzero only with a slip ratio); dSAT/dW = t dY/dW.
 
     The arctangent and sine are :mod:`quakedrive.vecmath`'s (1-2 ulp from libm's) in both
-    kernels, so that the scalar and the lane kernel give the same numbers.  ``with_slip`` =
+    kernels, so that the scalar and the lane kernel give the same numbers; the sine is
+    :func:`~quakedrive.vecmath.sin_within_pi` (|C arctan phi| < pi: C <= 2, checked by
+    :class:`~quakedrive.vehicle.TyreParams`).  ``with_slip`` =
     False is the lane kernel's form: the longitudinal force of a fixed slip ratio left out
     (Fx = 0, as with ``P_SLIP`` = 0; the lane kernel runs only without one: no libm call
     (exp) is left in its vector loop) and the branch-free arctangent.  ``curved`` = False
@@ -473,8 +478,6 @@ def tyre_eval_full(
     number, but the compiler then leaves out the arctangent of B beta that branch-free code
     would compute and throw away (a fifth of an iteration, docs/performance.md).
     """
-    if w_n <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     k = p[P_NEWTONS_PER_UNIT]
     w = w_n * p[P_UNITS_PER_NEWTON]  # load in the coefficients' unit
     q = w * p[P_INV_A4]
@@ -487,16 +490,16 @@ def tyre_eval_full(
     bb = b * beta
     if with_slip:  # the scalar kernel: vecmath's arctangent with branches (the same numbers)
         phi = bb if e == 0.0 else bb - e * (bb - vecmath.atan_scalar(bb))
-        sn = vecmath.sin(c * vecmath.atan_scalar(phi))
+        sn = vecmath.sin_within_pi(c * vecmath.atan_scalar(phi))
     else:  # branch-free, vectorisable (the lane kernel)
         phi = bb if e == 0.0 else bb - e * (bb - vecmath.atan(bb))
-        sn = vecmath.sin(c * vecmath.atan(phi))
+        sn = vecmath.sin_within_pi(c * vecmath.atan(phi))
     y = d * k * sn  # Y(beta) [N], Eq. (8a)
     beyond = abs(phi) > p[P_PEAK_PHASE_LAT]
     sat = 1.0 if beyond else 0.0  # beyond the force peak
     fx = 0.0
     s = p[P_SLIP] if with_slip else 0.0
-    if s != 0.0:
+    if s != 0.0 and w_n > 0.0:  # (tyre.py divides by D(W): no load, no call)
         bx, cx, dx, _ = longitudinal_coefficients(
             w, p[P_B1], p[P_B2], p[P_B3], p[P_B4], p[P_B5], p[P_CLONG]
         )
@@ -522,9 +525,21 @@ def tyre_eval_full(
         db_b = (1.0 - q * q) / (qq * w) - dd_d  # B'/B [1/unit]
         dyw = (dd_d * y + dy * beta * db_b) * p[P_UNITS_PER_NEWTON]
         dsatw = trail * dyw
-        if s != 0.0:
+        if s != 0.0 and w_n > 0.0:
             dfxw = _longitudinal_load_slope(s, w, p) * p[P_UNITS_PER_NEWTON] * k
-    return -y, fx, torque, slope, d * k, sat, dy, dyw, dfxw, dsatw
+    on = w_n > 0.0  # contact: otherwise zero force and zero peak (selects: no branch)
+    return (
+        -y if on else 0.0,
+        fx if on else 0.0,
+        torque if on else 0.0,
+        slope if on else 0.0,
+        d * k if on else 0.0,
+        sat if on else 0.0,
+        dy if on else 0.0,
+        dyw if on else 0.0,
+        dfxw if on else 0.0,
+        dsatw if on else 0.0,
+    )
 
 
 @njit(cache=True, error_model="numpy", forceinline=True)

@@ -440,7 +440,7 @@ def _fit_lateral(d: TyreData) -> tuple[dict, np.ndarray]:
         return -simplified_fy(d.alpha, d.fz_lat, *x) / G - y
 
     x0 = [a1, a2, a3, a4, 1.3, 0.0]
-    lo, hi = [-np.inf, 1e-6, 1e-6, 1e-6, 1.0001, -20.0], [np.inf, np.inf, np.inf, np.inf, 2.5, 0.99]
+    lo, hi = [-np.inf, 1e-6, 1e-6, 1e-6, 1.0001, -20.0], [np.inf, np.inf, np.inf, np.inf, 2.0, 0.99]
     x0 = np.clip(x0, np.array(lo) + 1e-9, np.array(hi) - 1e-9)
     sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", xtol=1e-12, ftol=1e-12)
     names = ("a1", "a2", "a3", "a4", "c_lat", "e_lat")

@@ -181,7 +181,38 @@ def sin_cos(x: float):
     return sv + nan0, cv + nan0
 
 
+# -- sin on [-pi, pi] (the Magic Formula's C arctan(phi), C <= 2) ---------------------------
+_PI_HI = 3.141592653589793116  # fl(pi)
+_PI_LO = 1.224646799147353207e-16  # pi - fl(pi)
+# sin r = r + r^3 P(r^2) on |r| <= pi/2: P's coefficients from a Remez exchange on the relative
+# error of sin (60 digits, tools/fit_sin.py): approximation error 2.8e-19, below rounding
+_H0 = -0.16666666666666666
+_H1 = 0.008333333333333194
+_H2 = -0.00019841269841209218
+_H3 = 2.755731921113729e-06
+_H4 = -2.5052106872803646e-08
+_H5 = 1.605893970596475e-10
+_H6 = -7.642991491042833e-13
+_H7 = 2.7211749805385572e-15
+
+
 @njit(cache=True, error_model="numpy", forceinline=True)
-def sin(x: float) -> float:
-    """sin x, branch-free (:func:`sin_cos`)."""
-    return sin_cos(x)[0]
+def sin_within_pi(x: float) -> float:
+    """sin x for |x| <= pi [-], branch-free, without the quadrant reduction of :func:`sin_cos`.
+
+    The Magic Formula's sin(C arctan phi) (Eq. (8a)) has |C arctan phi| < C pi/2 <= pi for
+    the lateral shape factor C <= 2 that the tyre parameters allow: |x| is folded onto
+    [0, pi/2] by sin x = sin(pi - x) (pi - |x| is exact for |x| >= pi/2, Sterbenz; the low
+    part of pi is added back), then one odd polynomial of degree 17.  Max error 2 ulp
+    against libm, 1.63 ulp from the exact value (near |x| = pi/2, where r + r^3 P rounds
+    twice; ``tests/test_vecmath.py``, dense grids); outside |x| <= pi the result is not
+    sin x.  About half the operations of :func:`sin_cos` and none of its selects on
+    the quadrant: ~5-8 % of the lane kernel's time (docs/performance.md).
+    """
+    a = abs(x)
+    r = a if a <= 0.5 * math.pi else (_PI_HI - a) + _PI_LO
+    z = r * r
+    q = fma(fma(fma(fma(_H7, z, _H6), z, _H5), z, _H4), z, _H3)
+    q = fma(fma(fma(q, z, _H2), z, _H1), z, _H0)
+    s = fma(r * z, q, r)
+    return math.copysign(s, x)

@@ -99,7 +99,8 @@ class Tyre:
     b1, b2, b3, b4, b5 : float
         Longitudinal coefficients (Eq. 10).
     c_lat, c_long : float
-        Shape factors C_y (9b) and C_x (10b) [-].
+        Shape factors C_y (9b) and C_x (10b) [-]; 0 < C_y <= 2 (beyond 2 the lateral force
+        reverses at large slip angles, and the kernel's sine covers |C arctan phi| <= pi).
     e_lat, e_long : float
         Curvature factors E (the paper gives none: 0) [-].
     load_unit : str
@@ -142,6 +143,12 @@ class Tyre:
             raise ParameterError("a2", f"must be > 0 (friction at zero load), got {self.a2!r}")
         if self.a3 <= 0:
             raise ParameterError("a3", f"must be > 0 (cornering stiffness), got {self.a3!r}")
+        if self.c_lat > 2.0:  # sin(C arctan phi) < 0 at large phi: the force would reverse
+            raise ParameterError(
+                "c_lat",
+                f"shape factor C must be <= 2 (beyond, the lateral force of Eq. (8a) changes "
+                f"sign at large slip angles), got {self.c_lat!r}",
+            )
         if self.e_lat >= 1 or self.e_long >= 1:
             name = "e_lat" if self.e_lat >= 1 else "e_long"
             raise ParameterError(name, "curvature factor E must be < 1")
