@@ -14,6 +14,11 @@ Cephes library ``atan.c``, ``sin.c``), with every branch turned into a select:
   parts of which the first two multiply n exactly for |n| < 2^26), |r| <= pi/4, the two
   degree-6 polynomials of Cephes in r^2 for sin r and cos r, and the quadrant n mod 4
   selects and signs them.
+- :func:`sin_within_pi`: the Magic Formula's sin(C arctan phi), whose argument lies in
+  (-pi, pi) for the shape factor C <= 2 that the tyre parameters allow: folded onto
+  [0, pi/2] by sin x = sin(pi - x), then one odd polynomial of degree 17 (a Remez fit of the
+  relative error, ``tools/fit_sin.py``): no quadrant selects, half the operations of
+  :func:`sin_cos` (the lane kernel ~9 % faster, docs/performance.md).
 
 Every polynomial step (Horner's c_k + z p) and the last step of each function (t + t q,
 r + r z p, 1 - z/2 + z^2 p) is one fused multiply-add, :func:`fma` (one rounding instead
@@ -27,7 +32,8 @@ Measured maximum errors against libm (``tests/test_vecmath.py`` asserts them, on
 of about 2.7 x 10^6 points plus the edges of every reduction interval): atan 1 ulp (max
 relative error 2.2e-16, |x| from 1e-300 to 1e300); sin 2 ulp and cos 1 ulp where |f| >= 1e-3
 for |x| <= 10 (the arguments of the model: C arctan(phi) < pi, steer and yaw angles), sin and
-cos 2.3e-16 absolute for |x| <= 1e5 (the reduction loses about |x| 2^-80 beyond).  Infinite
+cos 2.3e-16 absolute for |x| <= 1e5 (the reduction loses about |x| 2^-80 beyond);
+sin_within_pi 2 ulp on |x| <= pi (1.63 ulp from the exact value, near pi/2).  Infinite
 atan arguments give +-pi/2; NaN stays NaN; sin/cos of +-inf are NaN as libm's.
 """
 
@@ -207,7 +213,7 @@ def sin_within_pi(x: float) -> float:
     against libm, 1.63 ulp from the exact value (near |x| = pi/2, where r + r^3 P rounds
     twice; ``tests/test_vecmath.py``, dense grids); outside |x| <= pi the result is not
     sin x.  About half the operations of :func:`sin_cos` and none of its selects on
-    the quadrant: ~5-8 % of the lane kernel's time (docs/performance.md).
+    the quadrant: ~9 % of the lane kernel's time (docs/performance.md).
     """
     a = abs(x)
     r = a if a <= 0.5 * math.pi else (_PI_HI - a) + _PI_LO
