@@ -10,6 +10,12 @@ import numpy as np
 from numba import njit
 
 from quakedrive import vecmath as V
+from quakedrive.numba_cache import drop_stale_cache
+
+# the compiled helpers below inline vecmath, but numba keys their cache on this file only: a
+# vecmath edit would otherwise test the old functions from the cache (it once passed a check
+# here that a fresh clone failed)
+drop_stale_cache(__file__, (V.__file__,))
 
 
 @njit(cache=True, error_model="numpy")
@@ -117,8 +123,8 @@ def _sin_pi_all(x, s):
 
 
 def test_sin_within_pi_errors():
-    """The Magic Formula's sine (|x| <= pi) against libm on dense grids and at the fold
-    (pi/2) and the ends (+-pi): the 2 ulp of its docstring, and sin(x) = x for tiny x."""
+    """The Magic Formula's sine (|x| <= pi, and on to 3 pi/2) against libm on dense grids and
+    at the fold (pi/2) and pi: the 2 ulp of its docstring, and sin(x) = x for tiny x."""
     half = np.pi / 2
     x = np.concatenate(
         [
@@ -126,6 +132,7 @@ def test_sin_within_pi_errors():
             np.geomspace(1e-300, np.pi, 200_001),
             _edges([half, np.pi, 1.0, 1e-8], (-1e-12, -1e-15, 0.0, 1e-15)),
             [np.nextafter(half, 0.0), np.nextafter(half, 4.0), np.nextafter(np.pi, 0.0)],
+            np.linspace(np.pi, 1.5 * np.pi, 200_001)[:-1],  # the fold holds to 3 pi/2
         ]
     )
     x = np.concatenate([x, -x])

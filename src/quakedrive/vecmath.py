@@ -18,7 +18,7 @@ Cephes library ``atan.c``, ``sin.c``), with every branch turned into a select:
   (-pi, pi) for the shape factor C <= 2 that the tyre parameters allow: folded onto
   [0, pi/2] by sin x = sin(pi - x), then one odd polynomial of degree 17 (a Remez fit of the
   relative error, ``tools/fit_sin.py``): no quadrant selects, half the operations of
-  :func:`sin_cos` (the lane kernel ~9 % faster, docs/performance.md).
+  :func:`sin_cos` (the lane kernel ~7 % faster, docs/performance.md).
 
 Every polynomial step (Horner's c_k + z p) and the last step of each function (t + t q,
 r + r z p, 1 - z/2 + z^2 p) is one fused multiply-add, :func:`fma` (one rounding instead
@@ -211,9 +211,12 @@ def sin_within_pi(x: float) -> float:
     [0, pi/2] by sin x = sin(pi - x) (pi - |x| is exact for |x| >= pi/2, Sterbenz; the low
     part of pi is added back), then one odd polynomial of degree 17.  Max error 2 ulp
     against libm, 1.63 ulp from the exact value (near |x| = pi/2, where r + r^3 P rounds
-    twice; ``tests/test_vecmath.py``, dense grids); outside |x| <= pi the result is not
-    sin x.  About half the operations of :func:`sin_cos` and none of its selects on
-    the quadrant: ~9 % of the lane kernel's time (docs/performance.md).
+    twice; ``tests/test_vecmath.py``, dense grids).  The fold sin x = sin(pi - x) holds
+    for every x, so the result is still sin x up to |x| < 3 pi/2 (r stays within pi/2; the
+    sign is taken from x's, not forced onto the result by copysign, which would be wrong
+    beyond pi; tested to 2 ulp there too); beyond 3 pi/2 it is not sin x.  About half the
+    operations of :func:`sin_cos` and none of its selects on the quadrant: ~7 % of the lane
+    kernel's time (docs/performance.md).
     """
     a = abs(x)
     r = a if a <= 0.5 * math.pi else (_PI_HI - a) + _PI_LO
@@ -221,4 +224,4 @@ def sin_within_pi(x: float) -> float:
     q = fma(fma(fma(fma(_H7, z, _H6), z, _H5), z, _H4), z, _H3)
     q = fma(fma(fma(q, z, _H2), z, _H1), z, _H0)
     s = fma(r * z, q, r)
-    return math.copysign(s, x)
+    return -s if x < 0.0 else s  # sin(-x) = -sin x (not copysign: see above)
