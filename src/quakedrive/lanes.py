@@ -996,11 +996,11 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 stop[ln] = True
                                 live[ln] = False
                                 continue
-                            for i in range(NSTATE):
-                                yl[i] = y[i, ln]
-                            for i in range(NAUX):
-                                al[i] = aux[i, ln]
                             if s == 0 and lp == 0:  # a record sample: monitor, envelope, history
+                                for i in range(NSTATE):  # contiguous copies for the monitor
+                                    yl[i] = y[i, ln]
+                                for i in range(NAUX):
+                                    al[i] = aux[i, ln]
                                 _monitor_point(
                                     tp, yl, al, summ[ln], ev[ln], dp[ln], ks[0, S_DSW, ln], p
                                 )
@@ -1013,7 +1013,9 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 if history:
                                     _write_row(hist[ln], k, yl, al)
                                 rows[ln] = k + 1
-                            speed = math.sqrt(yl[S_U] * yl[S_U] + yl[S_V] * yl[S_V])
+                            u_ = y[S_U, ln]
+                            v_ = y[S_V, ln]
+                            speed = math.sqrt(u_ * u_ + v_ * v_)
                             if summ[ln, K_T_STOP] == np.inf and speed <= STOP_SPEED:
                                 summ[ln, K_T_STOP] = tp
                                 if sp_prev[ln] > STOP_SPEED:
@@ -1023,7 +1025,7 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                             sp_prev[ln] = speed
                             t_prev[ln] = tp
                             if ev[ln, E_SLOW] < 0.0 and (
-                                abs(yl[S_U]) < u_reg or speed - half_d * abs(yl[S_R]) < u_reg
+                                abs(u_) < u_reg or speed - half_d * abs(y[S_R, ln]) < u_reg
                             ):
                                 ev[ln, E_SLOW] = tp
                             vm = v_min[ln]
@@ -1031,10 +1033,14 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 v0 = speeds[ln]
                                 u_cmd = max(min(u_t, v0), v0 - a_b * (tp - t_b))
                                 vm = min(f_min * u_cmd, u_cmd - abs(scales[ln]) * vg_peak)
-                            if abs(al[A_BODY_BETA]) > spin_beta or speed < vm:
+                            if abs(aux[A_BODY_BETA, ln]) > spin_beta or speed < vm:
                                 status[ln] = STATUS_SPIN
                                 ev[ln, E_SPIN] = tp
                                 if s != 0 or lp != 0:  # the state enters the maxima, not the rows
+                                    for i in range(NSTATE):
+                                        yl[i] = y[i, ln]
+                                    for i in range(NAUX):
+                                        al[i] = aux[i, ln]
                                     _monitor_point(
                                         tp, yl, al, summ[ln], ev[ln], dp[ln], ks[0, S_DSW, ln], p
                                     )
