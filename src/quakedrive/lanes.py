@@ -557,6 +557,16 @@ def eval_lanes(wk, p, braking=False, flat=False, full=True) -> None:
 
 
 @njit(cache=True, error_model="numpy", forceinline=True)
+def _lane_copy(y, aux, ln, yl, al) -> None:
+    """Lane ``ln``'s state and aux as contiguous vectors ``yl``, ``al`` (what the scalar
+    kernel's ``_monitor_point`` and ``_write_row`` read); made only where they are called."""
+    for i in range(NSTATE):
+        yl[i] = y[i, ln]
+    for i in range(NAUX):
+        al[i] = aux[i, ln]
+
+
+@njit(cache=True, error_model="numpy", forceinline=True)
 def _finite_lanes(fin, y, aux) -> None:
     """``fin[ln]`` = 1 when every state and aux value of lane ``ln`` is finite, else 0: the
     sum of x * 0 over them is 0 for finite values and NaN with an inf or a NaN among them
@@ -997,10 +1007,7 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 live[ln] = False
                                 continue
                             if s == 0 and lp == 0:  # a record sample: monitor, envelope, history
-                                for i in range(NSTATE):  # contiguous copies for the monitor
-                                    yl[i] = y[i, ln]
-                                for i in range(NAUX):
-                                    al[i] = aux[i, ln]
+                                _lane_copy(y, aux, ln, yl, al)
                                 _monitor_point(
                                     tp, yl, al, summ[ln], ev[ln], dp[ln], ks[0, S_DSW, ln], p
                                 )
@@ -1037,10 +1044,7 @@ def _make_run_block(BRAKING: bool, FLAT: bool):
                                 status[ln] = STATUS_SPIN
                                 ev[ln, E_SPIN] = tp
                                 if s != 0 or lp != 0:  # the state enters the maxima, not the rows
-                                    for i in range(NSTATE):
-                                        yl[i] = y[i, ln]
-                                    for i in range(NAUX):
-                                        al[i] = aux[i, ln]
+                                    _lane_copy(y, aux, ln, yl, al)
                                     _monitor_point(
                                         tp, yl, al, summ[ln], ev[ln], dp[ln], ks[0, S_DSW, ln], p
                                     )
